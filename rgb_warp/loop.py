@@ -1,0 +1,85 @@
+"""Closed loop in plain MuJoCo: physics at 500 Hz, controller asked for joint targets every physics step."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from rgb_warp.robot import standing_state
+
+FALL_HEIGHT = 0.45  # pelvis below this: the robot fell
+
+
+class Controller(Protocol):
+    def reset(self, data: mujoco.MjData) -> None: ...
+    def act(self, data: mujoco.MjData) -> np.ndarray: ...
+
+
+@dataclass
+class Trajectory:
+    """Time series sampled at every physics step (before it)."""
+
+    time: np.ndarray  # [S]
+    base_pos: np.ndarray  # [S, 3] world
+    base_quat: np.ndarray  # [S, 4] wxyz
+    base_lin_vel: np.ndarray  # [S, 3] world
+    q_des: np.ndarray  # [S, J]
+    fell: bool
+    fall_time: float | None
+
+
+def yaw_of(quat_wxyz: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.moveaxis(np.asarray(quat_wxyz), -1, 0)
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def perturbed_start(model: mujoco.MjModel, seed: int, joint_noise: float) -> mujoco.MjData:
+    """Standing start with uniform joint-angle noise of ±joint_noise rad drawn from ``seed``."""
+    data = standing_state(model)
+    if joint_noise > 0:
+        rng = np.random.default_rng(seed)
+        data.qpos[7:] += rng.uniform(-joint_noise, joint_noise, size=model.nu)
+        mujoco.mj_forward(model, data)
+    return data
+
+
+def run_episode(
+    model: mujoco.MjModel,
+    controller: Controller,
+    duration: float,
+    seed: int = 0,
+    joint_noise: float = 0.02,
+    progress=None,
+) -> Trajectory:
+    data = perturbed_start(model, seed, joint_noise)
+    controller.reset(data)
+    steps = int(round(duration / model.opt.timestep))
+    rec = {k: [] for k in ("time", "pos", "quat", "vel", "q_des")}
+    fall_time = None
+    for i in range(steps):
+        q_des = controller.act(data)
+        rec["time"].append(data.time)
+        rec["pos"].append(data.qpos[0:3].copy())
+        rec["quat"].append(data.qpos[3:7].copy())
+        rec["vel"].append(data.qvel[0:3].copy())
+        rec["q_des"].append(np.array(q_des, dtype=float))
+        data.ctrl[:] = q_des
+        mujoco.mj_step(model, data)
+        if not np.all(np.isfinite(data.qpos)):
+            raise FloatingPointError(f"world simulation produced a non-finite state at t = {data.time:.3f} s")
+        if data.qpos[2] < FALL_HEIGHT:
+            fall_time = data.time
+            break
+        if progress is not None:
+            progress(i + 1, steps)
+    return Trajectory(
+        time=np.array(rec["time"]),
+        base_pos=np.array(rec["pos"]),
+        base_quat=np.array(rec["quat"]),
+        base_lin_vel=np.array(rec["vel"]),
+        q_des=np.array(rec["q_des"]),
+        fell=fall_time is not None,
+        fall_time=fall_time,
+    )

@@ -1,0 +1,131 @@
+"""The G1 models, built from one MjSpec: the world model and the planner model.
+
+The joint PD controller lives in the model as actuators, force = kp (ctrl - q) - kd qdot clipped to the effort
+limits, so ``ctrl = q_des`` means the same in plain MuJoCo, ``mujoco.rollout`` and MuJoCo Warp.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from rgb_warp.assets import Assets, ensure_assets
+
+# Nominal joint pose of the policies (DESIGN §3.2), by joint-name pattern.
+DEFAULT_JOINT_POS = {
+    "hip_pitch": -0.312,
+    "knee": 0.669,
+    "ankle_pitch": -0.363,
+    "shoulder_pitch": 0.2,
+    "left_shoulder_roll": 0.2,
+    "right_shoulder_roll": -0.2,
+    "elbow": 0.6,
+}
+START_HEIGHT = 0.757
+NUM_JOINTS = 29
+
+
+@dataclass(frozen=True)
+class RobotInfo:
+    joint_names: list[str]
+    q_default: np.ndarray  # [J]
+    effort_limit: np.ndarray  # [J]
+    joint_range: np.ndarray  # [J, 2]
+
+
+def default_joint_pos(joint_names: list[str]) -> np.ndarray:
+    q = np.zeros(len(joint_names))
+    for i, name in enumerate(joint_names):
+        for pattern, value in DEFAULT_JOINT_POS.items():
+            if pattern in name:
+                q[i] = value
+    return q
+
+
+def _is_visual(geom) -> bool:
+    return geom.contype == 0 and geom.conaffinity == 0 and geom.group == 1
+
+
+def _strip_visuals(spec: mujoco.MjSpec) -> None:
+    for geom in [g for g in spec.geoms if _is_visual(g)]:
+        spec.delete(geom)
+    used = {g.meshname for g in spec.geoms}
+    for mesh in [m for m in spec.meshes if m.name not in used]:
+        spec.delete(mesh)
+
+
+def _install_pd_actuators(spec: mujoco.MjSpec, kp: np.ndarray, kd: np.ndarray) -> None:
+    """Turn the shipped torque motors into PD actuators with the policy's gains."""
+    if len(spec.actuators) != len(kp):
+        raise ValueError(f"model has {len(spec.actuators)} actuators but the policy gives {len(kp)} gains")
+    for actuator, p, d in zip(spec.actuators, kp, kd):
+        effort = np.array(actuator.ctrlrange, dtype=float)  # the motors' ctrlrange is the effort limit
+        actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        actuator.gainprm[:3] = [p, 0.0, 0.0]
+        actuator.biasprm[:3] = [0.0, -p, -d]
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = effort
+
+
+def load_spec(
+    kp: np.ndarray | None = None,
+    kd: np.ndarray | None = None,
+    visual: bool = False,
+    assets: Assets | None = None,
+) -> mujoco.MjSpec:
+    """The scene spec. ``kp``/``kd`` given: PD actuators; else the shipped torque motors.
+
+    ``visual=False`` drops the visual-only geoms and their meshes, so no mesh file is needed.
+    """
+    assets = assets or ensure_assets(meshes=visual)
+    if visual and not assets.has_meshes:
+        raise FileNotFoundError(f"visual model asked for but no meshes in {assets.mesh_dir}")
+    spec = mujoco.MjSpec.from_file(str(assets.scene_xml))
+    if not visual:
+        _strip_visuals(spec)
+    if kp is not None:
+        _install_pd_actuators(spec, np.asarray(kp, float), np.asarray(kd, float))
+    return spec
+
+
+def build_model(kp=None, kd=None, visual: bool = False, assets: Assets | None = None) -> mujoco.MjModel:
+    return load_spec(kp, kd, visual, assets).compile()
+
+
+def _effort_limit(model: mujoco.MjModel, actuator: int) -> float:
+    """Tightest torque bound on an actuator: its force range (PD) or ctrl range (torque motor), and the joint's."""
+    joint = model.actuator_trnid[actuator, 0]
+    limits = [np.inf]
+    if model.actuator_forcelimited[actuator]:
+        limits.append(model.actuator_forcerange[actuator, 1])
+    elif model.actuator_ctrllimited[actuator] and model.actuator_biastype[actuator] == mujoco.mjtBias.mjBIAS_NONE:
+        limits.append(model.actuator_ctrlrange[actuator, 1])
+    if model.jnt_actfrclimited[joint]:
+        limits.append(model.jnt_actfrcrange[joint, 1])
+    return float(min(limits))
+
+
+def robot_info(model: mujoco.MjModel) -> RobotInfo:
+    names = [model.joint(model.actuator_trnid[i, 0]).name for i in range(model.nu)]
+    qpos_adr = [model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)]
+    if qpos_adr != list(range(7, 7 + model.nu)):
+        raise ValueError("actuator order must equal the qpos order of the joints (qpos[7:])")
+    effort = np.array([_effort_limit(model, i) for i in range(model.nu)])
+    jrange = np.array([model.jnt_range[model.actuator_trnid[i, 0]] for i in range(model.nu)])
+    return RobotInfo(names, default_joint_pos(names), effort, jrange)
+
+
+def standing_state(model: mujoco.MjModel, data: mujoco.MjData | None = None) -> mujoco.MjData:
+    """Default joint pose, pelvis at START_HEIGHT, zero velocity; ctrl holds the default pose."""
+    data = data or mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    q_default = robot_info(model).q_default
+    data.qpos[2] = START_HEIGHT
+    data.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
+    data.qpos[7:] = q_default
+    data.ctrl[:] = q_default
+    mujoco.mj_forward(model, data)
+    return data
