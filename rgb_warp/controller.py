@@ -1,9 +1,16 @@
 """Controllers the loop can run: the pure RL prior, and (see RLGuidedMPPI) the prior refined by MPPI."""
 from __future__ import annotations
 
+import time
+
 import mujoco
 import numpy as np
+import torch
 
+from rgb_warp import spline
+from rgb_warp.backends.base import SimState
+from rgb_warp.costs import TaskCost
+from rgb_warp.mppi import KnotMPPI, Plan
 from rgb_warp.prior import POLICY_DT, Policy, PriorController
 
 
@@ -27,3 +34,78 @@ class RLController:
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.command)
         self.step_count += 1
         return self.q_des
+
+
+class RLGuidedMPPI:
+    """RGB: the prior's target (50 Hz) is the mean of knot-MPPI, refined from the current state every
+    1/replan_rate s of simulated time (synchronous mode). The applied target is the latest plan evaluated at
+    the current time. With no active cost term it is exactly RLController.
+
+    warm_start: between prior updates the next plan starts from the previous refined knots, time-shifted
+    (Algorithm 1 of the paper keeps z̄ across planner iterations until the prior overwrites it).
+    """
+
+    def __init__(
+        self,
+        policy: Policy,
+        q_default: np.ndarray,
+        command,
+        physics_dt: float,
+        planner: "KnotMPPI",
+        cost: "TaskCost",
+        replan_rate: float = 280.0,
+        warm_start: bool = True,
+        cost_extras: dict | None = None,
+    ):
+        if replan_rate <= 0:
+            raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
+        self.rl = RLController(policy, q_default, command, physics_dt)
+        self.planner = planner
+        self.cost = cost
+        self.replan_period = 1.0 / replan_rate
+        self.warm_start = warm_start
+        self.cost_extras = cost_extras or {}
+        self.physics_dt = physics_dt
+        self.plan_times: list[float] = []
+        self.plan_latencies: list[float] = []
+
+    def reset(self, data: mujoco.MjData) -> None:
+        self.rl.reset(data)
+        self.start = torch.as_tensor(data.qpos.copy(), dtype=torch.float32, device=self.planner.device)
+        self.plan = None
+        self.prior_dirty = True
+        self.next_plan_time = float(data.time)
+        self.plan_times.clear()
+        self.plan_latencies.clear()
+
+    def _mean_knots(self, t: float, prior_updated: bool) -> torch.Tensor:
+        H = self.planner.config.num_knots
+        if self.plan is None or prior_updated or not self.warm_start:
+            q_rl = torch.as_tensor(self.rl.q_des, dtype=torch.float32, device=self.planner.device)
+            return q_rl.expand(H, -1).clone()
+        times = (t - self.plan.t0) + self.plan.knot_times
+        W = spline.interpolation_matrix(self.plan.knot_times, times, self.plan.kind).float()
+        return spline.interpolate(self.plan.knots, W)
+
+    def replan(self, data: mujoco.MjData, prior_updated: bool) -> Plan:
+        state = SimState.from_data(data)
+        mean = self._mean_knots(state.time, prior_updated)
+        cost = lambda rollout: self.cost(rollout, self.start, **self.cost_extras)
+        start = time.perf_counter()
+        plan = self.planner.plan(state, mean, cost)
+        self.plan_latencies.append(time.perf_counter() - start)
+        self.plan_times.append(state.time)
+        return plan
+
+    def act(self, data: mujoco.MjData) -> np.ndarray:
+        if self.rl.step_count % self.rl.decimation == 0:
+            self.prior_dirty = True  # the prior's new target replaces the mean at the next plan
+        q_rl = self.rl.act(data)
+        if self.cost.empty:
+            return q_rl
+        if self.plan is None or data.time + 1e-9 >= self.next_plan_time:
+            self.plan = self.replan(data, self.prior_dirty)
+            self.prior_dirty = False
+            while self.next_plan_time <= data.time + 1e-9:
+                self.next_plan_time += self.replan_period
+        return self.plan.target_at(data.time).cpu().numpy().astype(float)

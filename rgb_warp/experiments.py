@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
 
 @dataclass(frozen=True)
@@ -14,6 +15,13 @@ class PiecewiseLinear:
     values: tuple[float, ...]
 
     def __call__(self, t):
+        if isinstance(t, torch.Tensor):  # on the planner's device, no host round trip
+            xp = torch.tensor(self.times, dtype=t.dtype, device=t.device)
+            fp = torch.tensor(self.values, dtype=t.dtype, device=t.device)
+            tc = t.clamp(xp[0], xp[-1])
+            i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(self.times) - 2)
+            u = (tc - xp[i]) / (xp[i + 1] - xp[i])
+            return fp[i] + u * (fp[i + 1] - fp[i])
         return np.interp(t, self.times, self.values)
 
 
@@ -22,7 +30,7 @@ class Experiment:
     name: str
     command: tuple[float, float, float]  # (vx, vy, wz), given to the prior and used inside rollouts
     duration: float  # seconds of simulated time
-    costs: dict = field(default_factory=dict)  # cost-term name -> {"weight": w, ...params}
+    costs: dict = field(default_factory=dict)  # TaskCost.from_spec: name -> weight or {"weight": w, ...params}
     height_reference: PiecewiseLinear | None = None
 
 
@@ -37,13 +45,14 @@ EXPERIMENTS = {
         name="straight_walk",
         command=(1.0, 0.0, 0.0),
         duration=11.265,
-        costs={"straight_walk": {"weight_y": 25.0, "weight_yaw": 25.0}},
+        # the paper's straight-walk objective: 25 (y - y_start)^2 + 25 wrap(yaw - 0)^2
+        costs={"lateral_position": 25.0, "heading": 25.0},
     ),
     "squat": Experiment(
         name="squat",
         command=(0.0, 0.0, 0.0),
         duration=8.0,
-        costs={"base_height": {"weight": 100.0}},
+        costs={"base_height": {"weight": 100.0, "reference": SQUAT_REFERENCE}},
         height_reference=SQUAT_REFERENCE,
     ),
 }

@@ -1,0 +1,178 @@
+"""Knot-based MPPI around a prior (torch): sampling, rollouts, importance weights, knot update."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import torch
+
+from rgb_warp import spline
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+
+LEG_JOINT_WORDS = ("hip", "knee", "ankle")
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    num_samples: int = 128  # N, including the un-perturbed prior
+    horizon: float = 0.02  # seconds
+    num_knots: int = 2  # H
+    interpolation: str = "cubic"
+    sigma: float | Sequence[float] = 0.2  # rad, scalar or per sampled joint
+    temperature: float = 0.01  # lambda
+    iterations: int = 1  # MPPI updates per plan
+    joints: str | Sequence[str] = "all"  # "all", "legs" or a list of joint names
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.num_samples < 1:
+            raise ValueError(f"num_samples (N) must be >= 1, got {self.num_samples}")
+        if not (self.horizon > 0 and math.isfinite(self.horizon)):
+            raise ValueError(f"horizon must be > 0 s, got {self.horizon}")
+        if self.num_knots < 1:
+            raise ValueError(f"num_knots (H) must be >= 1, got {self.num_knots}")
+        if self.interpolation not in spline.KINDS:
+            raise ValueError(f"interpolation must be one of {spline.KINDS}, got {self.interpolation!r}")
+        sigmas = [self.sigma] if isinstance(self.sigma, (int, float)) else list(self.sigma)
+        if not sigmas or not all(math.isfinite(s) and s > 0 for s in sigmas):
+            raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
+        if not (self.temperature > 0 and math.isfinite(self.temperature)):
+            raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+
+    def horizon_steps(self, dt: float) -> int:
+        steps = int(round(self.horizon / dt))
+        if steps < 1 or self.horizon < dt * (1 - 1e-9):
+            raise ValueError(f"horizon {self.horizon} s is shorter than one physics step ({dt} s)")
+        return steps
+
+    def joint_indices(self, joint_names: Sequence[str]) -> list[int]:
+        if self.joints == "all":
+            return list(range(len(joint_names)))
+        if self.joints == "legs":
+            return [i for i, n in enumerate(joint_names) if any(w in n for w in LEG_JOINT_WORDS)]
+        unknown = [j for j in self.joints if j not in joint_names]
+        if unknown:
+            raise ValueError(f"unknown joint names in MPPIConfig.joints: {unknown}")
+        return [list(joint_names).index(j) for j in self.joints]
+
+
+def importance_weights(costs: torch.Tensor, temperature: float) -> torch.Tensor:
+    """softmax(-(S - S_min)/lambda) computed stably and without host syncs.
+
+    Non-finite costs get zero weight; if every cost is non-finite, all weights are zero.
+    """
+    finite = torch.isfinite(costs)
+    s_min = torch.where(finite, costs, torch.inf).amin()
+    logits = torch.where(finite, -(costs - s_min) / temperature, -torch.inf)
+    return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
+
+
+def effective_sample_size(weights: torch.Tensor) -> float:
+    s2 = float((weights**2).sum())
+    return 1.0 / s2 if s2 > 0 else 0.0
+
+
+@dataclass
+class Plan:
+    """A time-stamped plan: knots over [t0, t0 + horizon]."""
+
+    t0: float
+    knots: torch.Tensor  # [H, J]
+    knot_times: torch.Tensor  # [H] relative to t0
+    kind: str
+    costs: torch.Tensor | None = None  # [N] of the last iteration
+    ess: float = float("nan")
+    num_diverged: int = 0
+    all_diverged: bool = False
+
+    def target_at(self, t: float) -> torch.Tensor:
+        """The plan evaluated at absolute time t (held constant past its last knot)."""
+        query = torch.tensor([t - self.t0], dtype=self.knot_times.dtype, device=self.knot_times.device)
+        W = spline.interpolation_matrix(self.knot_times, query, self.kind).to(self.knots.dtype)
+        return spline.interpolate(self.knots, W)[0]
+
+
+@dataclass
+class PlannerStats:
+    plans: int = 0
+    all_diverged_events: int = 0
+    diverged_rollouts: int = 0
+    ess: list[float] = field(default_factory=list)
+
+
+class KnotMPPI:
+    """One plan: sample N knot sequences around the prior knots, roll out, weight, update."""
+
+    def __init__(
+        self,
+        config: MPPIConfig,
+        backend: RolloutBackend,
+        joint_names: Sequence[str],
+        joint_range: torch.Tensor,  # [J, 2]
+    ):
+        self.config = config
+        self.backend = backend
+        self.device = backend.device
+        dt = backend.timestep
+        self.horizon_steps = config.horizon_steps(dt)
+        if backend.num_samples != config.num_samples or backend.horizon_steps != self.horizon_steps:
+            raise ValueError(
+                f"backend built for N={backend.num_samples}, T={backend.horizon_steps}; "
+                f"config asks N={config.num_samples}, T={self.horizon_steps}"
+            )
+        J = len(joint_names)
+        self.sampled = torch.tensor(config.joint_indices(joint_names), device=self.device, dtype=torch.long)
+        sigma = torch.zeros(J, device=self.device)
+        sigma[self.sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(
+            len(self.sampled)
+        )
+        self.sigma = sigma
+        self.lower = joint_range[:, 0].to(self.device, torch.float32)
+        self.upper = joint_range[:, 1].to(self.device, torch.float32)
+        self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
+        step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * dt
+        self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
+        self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
+        self.stats = PlannerStats()
+
+    def sample(self, mean_knots: torch.Tensor) -> torch.Tensor:
+        """Knot noise eps [N, H, J]; sample 0 is the un-perturbed mean; knots clipped to joint limits."""
+        N, (H, J) = self.config.num_samples, mean_knots.shape
+        eps = torch.randn((N, H, J), generator=self.generator, device=self.device) * self.sigma
+        eps[0] = 0.0
+        knots = torch.clamp(mean_knots + eps, self.lower, self.upper)
+        return knots - mean_knots
+
+    def plan(
+        self,
+        state: SimState,
+        mean_knots: torch.Tensor,
+        cost: Callable[[Rollout], torch.Tensor],
+    ) -> Plan:
+        """Refine ``mean_knots`` [H, J] from ``state``; cost(rollout) -> S [N]."""
+        mean = mean_knots.to(self.device, torch.float32)
+        costs, weights, diverged = None, None, 0
+        all_diverged = False
+        for _ in range(self.config.iterations):
+            eps = self.sample(mean)
+            targets = spline.interpolate(mean + eps, self.W)
+            rollout = self.backend.rollout(state, targets)
+            costs = cost(rollout)
+            bad = rollout.diverged() | ~torch.isfinite(costs)
+            costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
+            diverged += int(bad.sum())
+            weights = importance_weights(costs, self.config.temperature)
+            if not bool(torch.isfinite(costs).any()):
+                all_diverged = True  # keep the prior: no information to update with
+                break
+            mean = mean + torch.einsum("n,nhj->hj", weights, eps)
+        ess = effective_sample_size(weights) if not all_diverged else 0.0
+        self.stats.plans += 1
+        self.stats.diverged_rollouts += diverged
+        self.stats.all_diverged_events += int(all_diverged)
+        self.stats.ess.append(ess)
+        knots = mean_knots.to(self.device, torch.float32) if all_diverged else mean
+        return Plan(state.time, knots, self.knot_times, self.config.interpolation, costs, ess, diverged, all_diverged)

@@ -1,0 +1,31 @@
+import pytest
+import torch
+
+from rgb_warp.assets import ensure_assets
+from rgb_warp.prior import Policy
+from rgb_warp.robot import build_model, robot_info
+
+
+@pytest.fixture(scope="session")
+def assets():
+    return ensure_assets()
+
+
+@pytest.fixture(scope="session")
+def policy(assets):
+    return Policy(assets.policies["fastsac"])
+
+
+@pytest.fixture(scope="session")
+def model(policy):
+    return build_model(policy.meta.kp, policy.meta.kd)
+
+
+@pytest.fixture(scope="session")
+def info(model):
+    return robot_info(model)
+
+
+@pytest.fixture(autouse=True)
+def _torch_threads():
+    torch.set_num_threads(1)

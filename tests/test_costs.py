@@ -1,0 +1,71 @@
+import math
+
+import pytest
+import torch
+
+from rgb_warp.backends.base import Rollout
+from rgb_warp.costs import COST_TERMS, CostTerm, TaskCost
+from rgb_warp.experiments import SQUAT_REFERENCE, get_experiment
+
+
+def _rollout(N=2, T=3):
+    qpos = torch.zeros(N, T, 36)
+    qpos[..., 3] = 1.0
+    qvel = torch.zeros(N, T, 35)
+    return Rollout(qpos, qvel, torch.zeros(N, T, 29), torch.tensor([1.0, 1.002, 1.004]), qpos[0, 0].clone(), qvel[0, 0].clone())
+
+
+def _yaw_quat(yaw):
+    return torch.tensor([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+def test_straight_walk_terms_by_hand():
+    r = _rollout()
+    start = r.qpos0.clone()
+    start[1] = 0.1
+    r.qpos[0, :, 1] = torch.tensor([0.1, 0.2, 0.4])
+    r.qpos[1, :, 3:7] = _yaw_quat(0.3)
+    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    S = cost(r, start)
+    lateral = 25 * (0.0**2 + 0.1**2 + 0.3**2)
+    assert S[0].item() == pytest.approx(lateral, rel=1e-5)
+    assert S[1].item() == pytest.approx(25 * 3 * 0.1**2 + 25 * 3 * 0.3**2, rel=1e-5)
+
+
+def test_heading_wraps():
+    r = _rollout(N=1, T=3)
+    r.qpos[0, :, 3:7] = _yaw_quat(math.pi - 0.1)
+    per_step = COST_TERMS["heading"](r, r.qpos0, yaw_des=-math.pi + 0.1)
+    torch.testing.assert_close(per_step, torch.full((1, 3), 0.2**2), atol=1e-5, rtol=0)
+
+
+def test_base_height_tracks_time_reference():
+    r = _rollout(N=1)
+    r.time = torch.tensor([1.0, 2.0, 3.0])
+    r.qpos[0, :, 2] = 0.76
+    per_step = COST_TERMS["base_height"](r, r.qpos0, reference=SQUAT_REFERENCE)
+    z_des = torch.tensor([0.76, 0.735, 0.71])
+    torch.testing.assert_close(per_step[0], (0.76 - z_des) ** 2)
+    S = TaskCost.from_spec(get_experiment("squat").costs)(r, r.qpos0)
+    assert S.item() == pytest.approx(100 * float(((0.76 - z_des) ** 2).sum()), rel=1e-5)
+
+
+def test_regularisers_and_terminal():
+    r = _rollout(N=1)
+    r.targets[0, :, 0] = 2.0
+    prior = torch.zeros(29)
+    assert COST_TERMS["prior_distance"](r, r.qpos0, prior_targets=prior).sum().item() == pytest.approx(12.0)
+    kp, kd, limit = torch.full((29,), 100.0), torch.zeros(29), torch.full((29,), 150.0)
+    tau_excess = COST_TERMS["torque_limit"](r, r.qpos0, kp=kp, kd=kd, limit=limit, margin=0.9)
+    torch.testing.assert_close(tau_excess[0], torch.full((3,), (200.0 - 135.0) ** 2))
+    r.qpos[0, :, 1] = torch.tensor([1.0, 2.0, 3.0])
+    terminal = TaskCost([CostTerm("lateral_position", 2.0, {"y_des": 0.0}, terminal=True)])
+    assert terminal(r, r.qpos0).item() == pytest.approx(2 * 9.0)
+
+
+def test_empty_and_invalid_terms():
+    assert TaskCost().empty and TaskCost.from_spec({"heading": 0.0}).empty
+    with pytest.raises(ValueError, match="unknown cost term"):
+        TaskCost.from_spec({"foot_clearance": 1.0})
+    with pytest.raises(ValueError, match="weight must be"):
+        CostTerm("heading", -1.0)

@@ -1,0 +1,127 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+from rgb_warp.mppi import KnotMPPI, MPPIConfig, effective_sample_size, importance_weights
+
+
+def test_importance_weights_stable_and_exact():
+    costs = torch.tensor([1000.0, 1000.5, 1003.0])  # huge absolute costs: no overflow
+    w = importance_weights(costs, temperature=0.5)
+    expected = np.exp(-(np.array([0.0, 0.5, 3.0])) / 0.5)
+    np.testing.assert_allclose(w.numpy(), expected / expected.sum(), rtol=1e-6)
+    assert math.isclose(effective_sample_size(torch.ones(4) / 4), 4.0)
+
+
+def test_diverged_samples_get_no_weight():
+    w = importance_weights(torch.tensor([1.0, math.inf, math.nan, 1.0]), temperature=1.0)
+    np.testing.assert_allclose(w.numpy(), [0.5, 0.0, 0.0, 0.5])
+    assert torch.all(importance_weights(torch.tensor([math.inf, math.nan]), 1.0) == 0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"num_samples": 0}, "num_samples"),
+        ({"sigma": 0.0}, "sigma"),
+        ({"sigma": [0.1, -0.2]}, "sigma"),
+        ({"temperature": 0.0}, "temperature"),
+        ({"horizon": 0.0}, "horizon"),
+        ({"num_knots": 0}, "num_knots"),
+        ({"interpolation": "quintic"}, "interpolation"),
+        ({"iterations": 0}, "iterations"),
+    ],
+)
+def test_invalid_config_rejected(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        MPPIConfig(**kwargs)
+
+
+def test_horizon_shorter_than_a_step_and_unknown_joint():
+    with pytest.raises(ValueError, match="shorter than one physics step"):
+        MPPIConfig(horizon=0.001).horizon_steps(0.002)
+    with pytest.raises(ValueError, match="unknown joint names"):
+        MPPIConfig(joints=["left_knee_joint", "tail_joint"]).joint_indices(["left_knee_joint"])
+    legs = MPPIConfig(joints="legs").joint_indices(["left_hip_pitch_joint", "waist_yaw_joint", "right_knee_joint"])
+    assert legs == [0, 2]
+
+
+class ScriptedBackend(RolloutBackend):
+    """Physics-free stand-in for the planner's plumbing: 'qpos' of a rollout is its targets."""
+
+    name = "scripted"
+
+    def __init__(self, num_samples, horizon_steps, nan_rows=()):
+        self.num_samples, self.horizon_steps, self.device, self.timestep = num_samples, horizon_steps, torch.device("cpu"), 0.002
+        self.nan_rows = list(nan_rows)
+
+    def rollout(self, state, targets):
+        qpos = targets.clone()
+        qpos[self.nan_rows] = torch.nan
+        return Rollout(qpos, torch.zeros_like(qpos), targets, torch.arange(1, self.horizon_steps + 1) * 0.002,
+                       torch.zeros(3), torch.zeros(3))
+
+
+STATE = SimState(0.0, np.zeros(3), np.zeros(3), np.zeros(0), np.zeros(3))
+RANGE = torch.tensor([[-1.0, 1.0]] * 3)
+
+
+def _planner(N=64, nan_rows=(), **kw):
+    cfg = MPPIConfig(num_samples=N, horizon=0.02, num_knots=2, sigma=0.3, **kw)
+    return KnotMPPI(cfg, ScriptedBackend(N, 10, nan_rows), ["a", "b", "c"], RANGE)
+
+
+def test_samples_include_prior_and_respect_limits():
+    planner = _planner()
+    mean = torch.tensor([[0.9, 0.0, -0.95]] * 2)
+    eps = planner.sample(mean)
+    assert torch.all(eps[0] == 0)
+    knots = mean + eps
+    assert torch.all(knots <= 1.0 + 1e-7) and torch.all(knots >= -1.0 - 1e-7)
+    assert eps[1:].std() > 0.1
+
+
+def test_update_moves_toward_low_cost():
+    planner = _planner(temperature=1.0, iterations=4)
+    mean = torch.zeros(2, 3)
+    plan = planner.plan(STATE, mean, lambda r: ((r.qpos - 0.5) ** 2).sum(dim=(1, 2)))
+    assert torch.all(plan.knots > 0.1)  # pulled toward 0.5 on every joint and knot
+    assert 1.0 < plan.ess < 64
+
+
+def test_uniform_weights_give_mean_of_noise():
+    planner = _planner(temperature=1e9)
+    mean = torch.zeros(2, 3)
+    planner.generator.manual_seed(5)
+    eps = planner.sample(mean)
+    planner.generator.manual_seed(5)
+    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    torch.testing.assert_close(plan.knots, eps.mean(0))
+    assert plan.ess == pytest.approx(64, rel=1e-4)
+
+
+def test_all_diverged_returns_prior_and_counts():
+    planner = _planner(N=8, nan_rows=list(range(8)))
+    mean = torch.full((2, 3), 0.25)
+    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    assert plan.all_diverged and torch.equal(plan.knots, mean)
+    assert planner.stats.all_diverged_events == 1 and planner.stats.diverged_rollouts == 8
+
+
+def test_some_diverged_do_not_poison_update():
+    planner = _planner(N=16, nan_rows=[3, 7])
+    plan = planner.plan(STATE, torch.zeros(2, 3), lambda r: r.qpos.sum(dim=(1, 2)))
+    assert torch.all(torch.isfinite(plan.knots)) and plan.num_diverged == 2
+    assert torch.isinf(plan.costs[3]) and torch.isinf(plan.costs[7])
+
+
+def test_plan_is_time_stamped():
+    planner = _planner()
+    plan = planner.plan(STATE, torch.zeros(2, 3), lambda r: r.qpos.sum(dim=(1, 2)))
+    plan.knots = torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
+    plan.t0 = 1.0
+    torch.testing.assert_close(plan.target_at(1.01), torch.tensor([0.5, 1.0, 1.5]))
+    torch.testing.assert_close(plan.target_at(5.0), torch.tensor([1.0, 2.0, 3.0]))  # held past the horizon

@@ -1,0 +1,52 @@
+import mujoco
+import numpy as np
+
+from rgb_warp.controller import RLController
+from rgb_warp.robot import build_model, robot_info, standing_state
+
+
+def test_planner_model_has_no_visual_geoms(model, assets):
+    world = build_model(visual=True, assets=assets) if assets.has_meshes else None
+    assert model.nmesh == 0
+    assert not any(model.geom_group[i] == 1 and model.geom_contype[i] == 0 for i in range(model.ngeom))
+    if world is not None:
+        assert world.nmesh > 0 and world.nbody == model.nbody and world.nv == model.nv
+        np.testing.assert_allclose(world.body_mass, model.body_mass)
+
+
+def test_model_facts(model, info):
+    assert model.nu == 29 and model.nq == 36 and model.nv == 35
+    assert model.opt.timestep == 0.002 and model.npair == 14 and model.ntendon == 8
+    assert model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON and model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert info.joint_names[0] == "left_hip_pitch_joint" and info.joint_names[-1] == "right_wrist_yaw_joint"
+
+
+def test_pd_actuator_torque_matches_formula(model, policy, info):
+    data = standing_state(model)
+    rng = np.random.default_rng(0)
+    data.qvel[6:] = rng.normal(0, 1.0, model.nu)
+    q_des = info.q_default + rng.normal(0, 0.8, model.nu)  # large errors so some torques saturate
+    data.ctrl[:] = q_des
+    mujoco.mj_forward(model, data)
+    expected = policy.meta.kp * (q_des - data.qpos[7:]) - policy.meta.kd * data.qvel[6:]
+    expected = np.clip(expected, -info.effort_limit, info.effort_limit)
+    assert np.any(np.abs(expected) == info.effort_limit)
+    np.testing.assert_allclose(data.actuator_force, expected, rtol=1e-10, atol=1e-9)
+
+
+def test_episode_with_pd_actuators_matches_explicit_pd(model, policy, info, assets):
+    motors = build_model(assets=assets)  # the shipped torque motors
+    motor_limit = motors.actuator_ctrlrange[:, 1]
+    d_pd, d_tq = standing_state(model), standing_state(motors)
+    c_pd = RLController(policy, info.q_default, (1.0, 0.0, 0.0), model.opt.timestep)
+    c_tq = RLController(policy, info.q_default, (1.0, 0.0, 0.0), model.opt.timestep)
+    c_pd.reset(d_pd), c_tq.reset(d_tq)
+    for _ in range(500):  # 1 s of walking
+        d_pd.ctrl[:] = c_pd.act(d_pd)
+        q_des = c_tq.act(d_tq)
+        tau = policy.meta.kp * (q_des - d_tq.qpos[7:]) - policy.meta.kd * d_tq.qvel[6:]
+        d_tq.ctrl[:] = np.clip(tau, -motor_limit, motor_limit)
+        mujoco.mj_step(model, d_pd)
+        mujoco.mj_step(motors, d_tq)
+    assert d_pd.qpos[0] > 0.1  # it walked
+    np.testing.assert_allclose(d_pd.qpos, d_tq.qpos, atol=1e-6)
