@@ -1,0 +1,154 @@
+"""MuJoCo Warp rollouts: nworld = N, the whole horizon as one CUDA graph, features read zero-copy by torch.
+
+Per plan: one host->device copy of the start state (a few hundred floats), one broadcast kernel, then T x
+(write_ctrl, mjw.step, record_state). On CUDA those launches are captured once and replayed; on Warp's CPU
+device (CI) they run eagerly. Buffer overflows are read back per world after the rollout and reported.
+"""
+from __future__ import annotations
+
+import logging
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+from rgb_warp import kernels
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+
+log = logging.getLogger(__name__)
+
+# Overflows that make a world's physics wrong (solver iteration limits are not among them).
+BUFFER_OVERFLOWS = int(
+    mjw.OverflowType.NEFC
+    | mjw.OverflowType.NJMAX_NNZ
+    | mjw.OverflowType.BROADPHASE
+    | mjw.OverflowType.NARROWPHASE
+    | mjw.OverflowType.CCD
+    | mjw.OverflowType.NVMAX
+)
+ROWS_PER_CONTACT = {mujoco.mjtCone.mjCONE_PYRAMIDAL: 4, mujoco.mjtCone.mjCONE_ELLIPTIC: 3}  # condim 3
+
+
+def contact_capacity(model: mujoco.MjModel, margin: float = 2.0) -> tuple[int, int]:
+    """(nconmax, njmax) per world from the model: two contacts per explicit pair and per collision geom,
+    rows for every frictional dof, limited joint/tendon and contact row, times ``margin``."""
+    colliding = int(np.sum((model.geom_contype != 0) | (model.geom_conaffinity != 0)))
+    nconmax = int(np.ceil(margin * 2 * max(model.npair, 1))) + colliding
+    rows = int(np.sum(model.dof_frictionloss > 0)) + int(model.jnt_limited.sum()) + int(model.tendon_limited.sum())
+    njmax = rows + ROWS_PER_CONTACT[model.opt.cone] * nconmax
+    return nconmax, njmax
+
+
+def default_device() -> str:
+    return "cuda:0" if torch.cuda.is_available() else "cpu"
+
+
+class BufferOverflowError(RuntimeError):
+    pass
+
+
+class WarpBackend(RolloutBackend):
+    name = "warp"
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        num_samples: int,
+        horizon_steps: int,
+        device: str | None = None,
+        nconmax: int | None = None,
+        njmax: int | None = None,
+        use_graph: bool = True,
+    ):
+        device = device or default_device()
+        super().__init__(model, num_samples, horizon_steps, device)
+        wp.config.quiet = True
+        wp.init()
+        self.wp_device = wp.get_device("cuda:%d" % (self.device.index or 0) if self.device.type == "cuda" else "cpu")
+        auto_con, auto_j = contact_capacity(model)
+        self.nconmax, self.njmax = nconmax or auto_con, njmax or auto_j
+        N, T = num_samples, horizon_steps
+        with wp.ScopedDevice(self.wp_device):
+            self.m = mjw.put_model(model)
+            self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
+        zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
+        self._state_src = {k: zeros(n) for k, n in (("qpos", model.nq), ("qvel", model.nv), ("act", model.na),
+                                                     ("warmstart", model.nv), ("time", 1))}
+        self._targets = zeros(N, T, model.nu)
+        self._qpos = zeros(N, T, model.nq)
+        self._qvel = zeros(N, T, model.nv)
+        self._wp = {k: wp.from_torch(v) for k, v in self._state_src.items()}
+        self._wp_targets = wp.from_torch(self._targets)
+        self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
+        self._overflow = wp.to_torch(self.d.overflow)
+        self.overflow_worlds = 0  # worlds whose buffers overflowed, over the backend's lifetime
+        self.graph = None
+        self.graph_enabled = False
+        if use_graph and self.wp_device.is_cuda:
+            self._capture()
+
+    def _launch_horizon(self) -> None:
+        N, nu = self.num_samples, self.model.nu
+        src = self._wp
+        wp.launch(kernels.broadcast_state, dim=N, inputs=[src["qpos"], src["qvel"], src["act"], src["warmstart"],
+                  src["time"], self.d.qpos, self.d.qvel, self.d.act, self.d.qacc_warmstart, self.d.time,
+                  self.d.overflow])
+        width = max(self.model.nq, self.model.nv)
+        for t in range(self.horizon_steps):
+            wp.launch(kernels.write_ctrl, dim=(N, nu), inputs=[self._wp_targets, t, self.d.ctrl])
+            mjw.step(self.m, self.d)
+            wp.launch(kernels.record_state, dim=(N, width), inputs=[self.d.qpos, self.d.qvel, t, self._wp_qpos,
+                      self._wp_qvel])
+
+    def _capture(self) -> None:
+        try:
+            with wp.ScopedDevice(self.wp_device):
+                self._launch_horizon()  # compile and warm up outside the capture
+                wp.synchronize_device(self.wp_device)
+                with wp.ScopedCapture(device=self.wp_device) as capture:
+                    self._launch_horizon()
+            self.graph = capture.graph
+            self.graph_enabled = True
+        except Exception as exc:  # capture can fail for driver/feature reasons: say so, run eagerly
+            log.warning("MuJoCo Warp: CUDA graph capture FAILED (%s); falling back to eager launches", exc)
+            print(f"WARNING: CUDA graph capture failed ({exc}); the Warp backend runs eagerly (slower)")
+            self.graph, self.graph_enabled = None, False
+
+    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
+        self._check_targets(targets)
+        state.validate()
+        src = self._state_src
+        src["qpos"].copy_(torch.from_numpy(state.qpos))
+        src["qvel"].copy_(torch.from_numpy(state.qvel))
+        src["act"].copy_(torch.from_numpy(state.act))
+        src["warmstart"].copy_(torch.from_numpy(state.qacc_warmstart))
+        src["time"].fill_(state.time)
+        self._targets.copy_(targets)
+        if self.device.type == "cuda":
+            stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            with wp.ScopedStream(stream):
+                if self.graph is not None:
+                    wp.capture_launch(self.graph)
+                else:
+                    self._launch_horizon()
+        else:
+            with wp.ScopedDevice(self.wp_device):
+                self._launch_horizon()
+        overflow = (self._overflow & BUFFER_OVERFLOWS) != 0
+        times = torch.arange(1, self.horizon_steps + 1, device=self.device, dtype=torch.float64)
+        return Rollout(
+            qpos=self._qpos.clone(),
+            qvel=self._qvel.clone(),
+            targets=targets,
+            time=(state.time + self.timestep * times).float(),
+            qpos0=src["qpos"].clone(),
+            qvel0=src["qvel"].clone(),
+            overflow=overflow,
+        )
+
+    def count_overflows(self, overflow: torch.Tensor) -> int:
+        n = int(overflow.sum())
+        self.overflow_worlds += n
+        return n

@@ -1,0 +1,110 @@
+"""Build the pieces of one run (policy, models, backend, planner, controller) from plain options."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+
+from rgb_warp.assets import Assets, ensure_assets, policy_path
+from rgb_warp.backends.base import RolloutBackend
+from rgb_warp.controller import RLController, RLGuidedMPPI
+from rgb_warp.costs import TaskCost
+from rgb_warp.experiments import Experiment
+from rgb_warp.mppi import KnotMPPI, MPPIConfig
+from rgb_warp.prior import Policy
+from rgb_warp.robot import RobotInfo, build_model, robot_info
+
+BACKENDS = ("auto", "mujoco", "warp")
+
+
+@dataclass
+class Setup:
+    assets: Assets
+    policy: Policy
+    world: mujoco.MjModel
+    planner_model: mujoco.MjModel
+    info: RobotInfo
+
+
+def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu") -> Setup:
+    assets = assets or ensure_assets()
+    pol = Policy(policy_path(policy, assets), device=device)
+    world = build_model(pol.meta.kp, pol.meta.kd, assets=assets)
+    info = robot_info(world)
+    pol.check_robot(info.joint_names)
+    planner_model = build_model(pol.meta.kp, pol.meta.kd, assets=assets)  # same physics, no visual geoms
+    return Setup(assets, pol, world, planner_model, info)
+
+
+def resolve_backend(name: str) -> str:
+    if name not in BACKENDS:
+        raise ValueError(f"unknown backend {name!r}; choose from {BACKENDS}")
+    if name == "auto":
+        return "warp" if torch.cuda.is_available() else "mujoco"
+    return name
+
+
+def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: str | None = None) -> RolloutBackend:
+    name = resolve_backend(name)
+    steps = config.horizon_steps(model.opt.timestep)
+    if name == "mujoco":
+        from rgb_warp.backends.mujoco import MujocoBackend
+
+        return MujocoBackend(model, config.num_samples, steps, device="cpu")
+    from rgb_warp.backends.warp import WarpBackend
+
+    return WarpBackend(model, config.num_samples, steps, device=device)
+
+
+def make_controller(
+    setup: Setup,
+    experiment: Experiment,
+    kind: str,
+    config: MPPIConfig | None = None,
+    backend: str = "auto",
+    replan_rate: float = 280.0,
+    warm_start: bool = True,
+):
+    if kind == "rl":
+        return RLController(setup.policy, setup.info.q_default, experiment.command, setup.world.opt.timestep)
+    if kind != "rgb":
+        raise ValueError(f"unknown controller {kind!r}; choose 'rl' or 'rgb'")
+    config = config or MPPIConfig()
+    rollout_backend = make_backend(backend, setup.planner_model, config)
+    planner = KnotMPPI(config, rollout_backend, setup.info.joint_names, torch.tensor(setup.info.joint_range))
+    extras = {
+        "kp": setup.policy.meta.kp,
+        "kd": setup.policy.meta.kd,
+        "limit": setup.info.effort_limit,
+    }
+    return RLGuidedMPPI(
+        setup.policy,
+        setup.info.q_default,
+        experiment.command,
+        setup.world.opt.timestep,
+        planner,
+        TaskCost.from_spec(experiment.costs),
+        replan_rate=replan_rate,
+        warm_start=warm_start,
+        cost_extras=extras,
+    )
+
+
+def planner_metrics(controller) -> dict:
+    """Planner figures of an RGB episode (empty for pure RL)."""
+    if not isinstance(controller, RLGuidedMPPI):
+        return {}
+    lat = np.array(controller.plan_latencies) * 1e3
+    stats = controller.planner.stats
+    return {
+        "plans": stats.plans,
+        "plan_latency_ms_mean": float(lat.mean()) if lat.size else float("nan"),
+        "plan_latency_ms_median": float(np.median(lat)) if lat.size else float("nan"),
+        "plan_latency_ms_p95": float(np.percentile(lat, 95)) if lat.size else float("nan"),
+        "ess_median": float(np.median(stats.ess)) if stats.ess else float("nan"),
+        "diverged_rollouts": stats.diverged_rollouts,
+        "all_diverged_events": stats.all_diverged_events,
+        "backend": controller.planner.backend.name,
+    }

@@ -1,0 +1,118 @@
+"""MuJoCo Warp (Warp's CPU device here; CUDA where present) against plain MuJoCo, same states and targets.
+
+Tolerances: Warp runs in float32. From a standing state, ten 2 ms steps agree to ~5e-5 in qpos and ~1e-2 in
+qvel, the qvel gap appearing at contact onset (stiff foot contacts, solref 0.01, amplify float32 rounding
+in the constraint solve). We allow qpos 5e-4 (m, rad), qvel 0.1 (m/s, rad/s), which is still 20x smaller than
+what the planner's sigma 0.2 rad noise makes between samples (checked below), so cost rankings are preserved.
+"""
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from rgb_warp.backends.base import SimState
+from rgb_warp.backends.mujoco import MujocoBackend
+from rgb_warp.controller import RLController
+from rgb_warp.costs import TaskCost
+from rgb_warp.experiments import get_experiment
+from rgb_warp.mppi import KnotMPPI, MPPIConfig
+from rgb_warp.robot import standing_state
+
+warp_backend = pytest.importorskip("rgb_warp.backends.warp")
+N, T = 4, 10
+QPOS_TOL, QVEL_TOL = 5e-4, 0.1
+DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+
+
+@pytest.fixture(scope="module", params=DEVICES)
+def backends(request, model):
+    return warp_backend.WarpBackend(model, N, T, device=request.param), MujocoBackend(model, N, T)
+
+
+@pytest.fixture(scope="module")
+def start_states(model, policy, info):
+    """Standing, and two mid-stride states with feet in contact, from a pure-RL walk."""
+    data = standing_state(model)
+    states = {"standing": SimState.from_data(data)}
+    ctrl = RLController(policy, info.q_default, (1.0, 0.0, 0.0), model.opt.timestep)
+    ctrl.reset(data)
+    for step in range(1, 601):
+        data.ctrl[:] = ctrl.act(data)
+        mujoco.mj_step(model, data)
+        if step in (375, 600):
+            assert data.ncon > 0
+            states[f"walking_{step}"] = SimState.from_data(data)
+    return states
+
+
+def _targets(state, info, sigma, seed):
+    g = torch.Generator().manual_seed(seed)
+    base = torch.tensor(info.q_default, dtype=torch.float32)
+    return (base + sigma * torch.randn(N, 1, 29, generator=g)).expand(N, T, 29).contiguous()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["standing", "walking_375", "walking_600"])
+def test_parity_rollouts(backends, start_states, info, name):
+    warp, ref = backends
+    state = start_states[name]
+    targets = _targets(state, info, 0.05, seed=1)
+    rw, rm = warp.rollout(state, targets), ref.rollout(state, targets)
+    assert not rw.overflow.any(), "contact/constraint buffers overflowed"
+    torch.testing.assert_close(rw.qpos.cpu(), rm.qpos, atol=QPOS_TOL, rtol=0)
+    torch.testing.assert_close(rw.qvel.cpu(), rm.qvel, atol=QVEL_TOL, rtol=0)
+    # every cost feature: the straight-walk and squat costs, per sample
+    for exp in ("straight_walk", "squat"):
+        cost = TaskCost.from_spec(get_experiment(exp).costs)
+        start = torch.as_tensor(start_states["standing"].qpos, dtype=torch.float32)
+        sw = cost(rw, start.to(rw.qpos.device)).cpu()
+        sm = cost(rm, start)
+        torch.testing.assert_close(sw, sm, atol=1e-4, rtol=1e-3)
+
+
+@pytest.mark.slow
+def test_parity_pd_actuator_forces(backends, start_states, info, policy):
+    """The PD actuators (position-actuator mismatches were an upstream issue): the first step's
+    joint-velocity change must match, which depends on the actuator force through the whole step."""
+    warp, ref = backends
+    state = start_states["walking_375"]
+    targets = _targets(state, info, 0.3, seed=2)  # big errors: some actuators saturate at the effort limit
+    rw, rm = warp.rollout(state, targets), ref.rollout(state, targets)
+    tau = policy.meta.kp * (targets[:, 0].numpy() - state.qpos[7:]) - policy.meta.kd * state.qvel[6:]
+    assert np.any(np.abs(tau) > info.effort_limit), "test must exercise force clipping"
+    torch.testing.assert_close(rw.qvel[:, 0].cpu(), rm.qvel[:, 0], atol=QVEL_TOL, rtol=0)
+
+
+@pytest.mark.slow
+def test_parity_same_mppi_choice(backends, start_states, info):
+    """The same MPPI update with either backend ranks samples alike and picks the same best sample."""
+    warp, ref = backends
+    state = start_states["walking_600"]
+    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    start = torch.zeros(36)
+    results = []
+    for backend in (warp, ref):
+        cfg = MPPIConfig(num_samples=N, sigma=0.2, seed=7)
+        planner = KnotMPPI(cfg, backend, info.joint_names, torch.tensor(info.joint_range))
+        mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
+        plan = planner.plan(state, mean, lambda r: cost(r, start.to(r.qpos.device)))
+        results.append(plan.costs.cpu())
+    cw, cm = results
+    assert int(cw.argmin()) == int(cm.argmin())
+    assert torch.equal(torch.argsort(cw), torch.argsort(cm))
+    assert float((cm.max() - cm.min())) > 10 * float((cw - cm).abs().max())  # differences far below the spread
+
+
+def test_capacity_is_sized_from_model(model):
+    nconmax, njmax = warp_backend.contact_capacity(model)
+    assert nconmax >= 2 * model.npair and njmax >= 4 * nconmax
+
+
+@pytest.mark.slow
+def test_overflow_is_detected(model, start_states, info):
+    """A deliberately tiny contact buffer must be reported per world, never silently ignored."""
+    tiny = warp_backend.WarpBackend(model, N, 2, device="cpu", nconmax=1, njmax=8)
+    state = start_states["walking_375"]
+    r = tiny.rollout(state, torch.tensor(info.q_default, dtype=torch.float32).expand(N, 2, 29).contiguous())
+    assert r.overflow.all()
+    assert r.diverged().all()
