@@ -8,6 +8,7 @@ the members we need extracted. A local copy with the same layout can be pointed 
 from __future__ import annotations
 
 import hashlib
+from importlib import resources
 import json
 import os
 import subprocess
@@ -17,7 +18,6 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-MANIFEST_PATH = Path(__file__).resolve().parent.parent / "assets" / "manifest.json"
 ENV_ROOT = "RGB_WARP_ASSETS"
 ENV_WHEELS = "RGB_WARP_WHEELS"
 
@@ -45,7 +45,7 @@ class Assets:
 
 
 def load_manifest() -> dict:
-    return json.loads(MANIFEST_PATH.read_text())
+    return json.loads(resources.files("rgb_warp.asset_files").joinpath("manifest.json").read_text())
 
 
 def default_root() -> Path:

@@ -87,12 +87,17 @@ class Plan:
     ess: float = float("nan")
     num_diverged: int = 0
     all_diverged: bool = False
+    _host: tuple | None = field(default=None, repr=False)
 
     def target_at(self, t: float) -> torch.Tensor:
-        """The plan evaluated at absolute time t (held constant past its last knot)."""
-        query = torch.tensor([t - self.t0], dtype=self.knot_times.dtype, device=self.knot_times.device)
-        W = spline.interpolation_matrix(self.knot_times, query, self.kind).to(self.knots.dtype)
-        return spline.interpolate(self.knots, W)[0]
+        """The plan evaluated at absolute time t (held constant past its last knot), on the host:
+        the world's PD loop asks every physics step, and the knots come off the device once per plan."""
+        if self._host is None:
+            self._host = (self.knots.detach().cpu(), self.knot_times.detach().cpu())
+        knots, knot_times = self._host
+        query = torch.tensor([t - self.t0], dtype=knot_times.dtype)
+        W = spline.interpolation_matrix(knot_times, query, self.kind).to(knots.dtype)
+        return spline.interpolate(knots, W)[0]
 
 
 @dataclass

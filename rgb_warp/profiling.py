@@ -1,0 +1,115 @@
+"""Planner throughput: plan latency vs bare physics, per backend and sample count."""
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+
+import mujoco
+import numpy as np
+import torch
+
+from rgb_warp.backends.base import SimState
+from rgb_warp.controller import RLController
+from rgb_warp.costs import TaskCost
+from rgb_warp.experiments import get_experiment
+from rgb_warp.factory import Setup, make_backend
+from rgb_warp.mppi import KnotMPPI, MPPIConfig
+from rgb_warp.robot import standing_state
+
+
+def walking_state(setup: Setup, seconds: float = 0.75) -> SimState:
+    """A mid-stride state from a pure-RL walk: realistic contacts for timing."""
+    model = setup.planner_model
+    data = standing_state(model)
+    ctrl = RLController(setup.policy, setup.info.q_default, (1.0, 0.0, 0.0), model.opt.timestep)
+    ctrl.reset(data)
+    for _ in range(int(seconds / model.opt.timestep)):
+        data.ctrl[:] = ctrl.act(data)
+        mujoco.mj_step(model, data)
+    return SimState.from_data(data)
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _stats(samples_s: list[float]) -> dict:
+    ms = np.array(samples_s) * 1e3
+    return {"mean_ms": float(ms.mean()), "median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95)),
+            "std_ms": float(ms.std()), "n": int(ms.size)}
+
+
+def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, warmup: int,
+                config: MPPIConfig | None = None) -> dict:
+    base = config or MPPIConfig()
+    config = MPPIConfig(**{**base.__dict__, "num_samples": num_samples})
+    backend = make_backend(backend_name, setup.planner_model, config)
+    planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range))
+    state = walking_state(setup)
+    cost_spec = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    start = torch.as_tensor(state.qpos, dtype=torch.float32, device=backend.device)
+    mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
+    cost = lambda r: cost_spec(r, start)
+    targets = torch.tensor(setup.info.q_default, dtype=torch.float32, device=backend.device).expand(
+        num_samples, planner.horizon_steps, -1).contiguous()
+    device = backend.device
+    for _ in range(warmup):
+        planner.plan(state, mean, cost)
+        backend.rollout(state, targets)
+    _sync(device)
+    plan_times, physics_times = [], []
+    for _ in range(plans):
+        t0 = time.perf_counter()
+        planner.plan(state, mean, cost)
+        _sync(device)
+        plan_times.append(time.perf_counter() - t0)
+    for _ in range(plans):
+        t0 = time.perf_counter()
+        backend.rollout(state, targets)
+        _sync(device)
+        physics_times.append(time.perf_counter() - t0)
+    plan, physics = _stats(plan_times), _stats(physics_times)
+    steps = num_samples * planner.horizon_steps
+    return {
+        "backend": backend.name,
+        "num_samples": num_samples,
+        "horizon_steps": planner.horizon_steps,
+        "plan": plan,
+        "physics": physics,
+        "plan_over_physics": plan["median_ms"] / physics["median_ms"],
+        "planner_share": max(0.0, 1.0 - physics["median_ms"] / plan["median_ms"]),
+        "steps_per_s": steps / (plan["median_ms"] / 1e3),
+        "cuda_graph": bool(getattr(backend, "graph_enabled", False)),
+        "device": device_name(device),
+    }
+
+
+def device_name(device: torch.device) -> str:
+    if device.type == "cuda":
+        return torch.cuda.get_device_name(device)
+    return f"CPU ({platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads)"
+
+
+def environment() -> dict:
+    info = {"torch": torch.__version__, "mujoco": mujoco.__version__, "cpu_count": __import__("os").cpu_count()}
+    try:
+        import mujoco_warp
+        import warp as wp
+
+        info["warp"] = wp.__version__
+        info["mujoco_warp"] = getattr(mujoco_warp, "__version__", "4.0.0")
+    except ImportError:
+        pass
+    if torch.cuda.is_available():
+        info["gpu"] = torch.cuda.get_device_name(0)
+        info["cuda"] = torch.version.cuda
+        try:
+            import subprocess
+
+            info["driver"] = subprocess.run(["nvidia-smi", "--query-gpu=driver_version", "--format=csv,noheader"],
+                                            capture_output=True, text=True).stdout.strip()
+        except OSError:
+            pass
+    return info

@@ -1,0 +1,60 @@
+#!/usr/bin/env python
+"""Plan latency vs bare graph-replayed physics, for several N and both backends. Prints a table, writes JSON.
+
+  python scripts/profile_throughput.py                   # N in 128..8192 (warp), 128..1024 (mujoco)
+  python scripts/profile_throughput.py --quick           # CI-sized
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from rgb_warp.factory import load_setup
+from rgb_warp.profiling import environment, profile_one
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--samples", type=int, nargs="+", default=[128, 256, 512, 1024, 2048, 4096, 8192])
+    p.add_argument("--backends", nargs="+", default=["mujoco", "warp"], choices=["mujoco", "warp"])
+    p.add_argument("--max-cpu-samples", type=int, default=1024, help="largest N for the plain-MuJoCo backend")
+    p.add_argument("--plans", type=int, default=100)
+    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--quick", action="store_true", help="N 16 and 32, 5 plans: a smoke run")
+    p.add_argument("--json", type=Path, default=Path("results/throughput.json"))
+    args = p.parse_args(argv)
+    if args.quick:
+        args.samples, args.plans, args.warmup = [16, 32], 5, 1
+    setup = load_setup()
+    env = environment()
+    print("environment:", env)
+    rows = []
+    for backend in args.backends:
+        for n in args.samples:
+            if backend == "mujoco" and n > args.max_cpu_samples:
+                continue
+            if backend == "warp" and not torch.cuda.is_available() and n > 64:
+                print(f"skipping warp N={n}: Warp's CPU device is for correctness, not speed")
+                continue
+            row = profile_one(setup, backend, n, args.plans, args.warmup)
+            rows.append(row)
+            print(f"{row['backend']:>7} N={n:>5}  plan {row['plan']['median_ms']:8.2f} ms (mean {row['plan']['mean_ms']:.2f},"
+                  f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
+                  f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
+                  f"  graph={row['cuda_graph']}  [{row['device']}]", flush=True)
+    print("\n| backend | N | plan median [ms] | mean | p95 | bare physics [ms] | plan/physics | M steps/s | CUDA graph |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['backend']} | {r['num_samples']} | {r['plan']['median_ms']:.2f} | {r['plan']['mean_ms']:.2f} |"
+              f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} | {r['plan_over_physics']:.2f} |"
+              f" {r['steps_per_s']/1e6:.3f} | {r['cuda_graph']} |")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"environment": env, "rows": rows}, indent=2))
+    print(f"\nwritten to {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
