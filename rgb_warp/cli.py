@@ -9,11 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
+from rgb_warp.assets import AssetError
 from rgb_warp.experiments import EXPERIMENTS, get_experiment
 from rgb_warp.factory import BACKENDS, load_setup, make_controller, planner_metrics
 from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
+from rgb_warp.prior import PolicyFileError
 
 # Rows of the printed table: (metric key, label, format)
 TABLE_ROWS = [
@@ -134,16 +136,25 @@ def print_table(experiment: str, columns: dict[str, dict]) -> None:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     if args.joint_noise < 0:
-        raise SystemExit("--joint-noise must be >= 0")
+        parser.error("--joint-noise must be >= 0")
     try:
-        mppi_config(args, 0).horizon_steps(0.002)
+        config = mppi_config(args, 0)
     except ValueError as exc:
-        raise SystemExit(f"invalid planner option: {exc}")
+        parser.error(f"invalid planner option: {exc}")
     experiments = sorted(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     controllers = ["rl", "rgb"] if args.compare else [args.controller]
-    setup = load_setup(args.policy)
+    try:
+        setup = load_setup(args.policy)
+    except (PolicyFileError, AssetError) as exc:
+        parser.error(str(exc))
+    try:
+        config.horizon_steps(setup.planner_model.opt.timestep)
+        config.joint_indices(setup.info.joint_names)
+    except ValueError as exc:
+        parser.error(f"invalid planner option: {exc}")
     results = {"runs": [], "summary": {}}
     for name in experiments:
         experiment = get_experiment(name)

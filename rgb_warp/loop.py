@@ -52,8 +52,14 @@ def run_episode(
     seed: int = 0,
     joint_noise: float = 0.02,
     progress=None,
+    initial: mujoco.MjData | None = None,
 ) -> Trajectory:
-    data = perturbed_start(model, seed, joint_noise)
+    """Run ``controller`` for ``duration`` s from a seeded standing start, or from a copy of ``initial``."""
+    if initial is not None:
+        data = mujoco.MjData(model)
+        mujoco.mj_copyData(data, model, initial)
+    else:
+        data = perturbed_start(model, seed, joint_noise)
     controller.reset(data)
     steps = int(round(duration / model.opt.timestep))
     rec = {k: [] for k in ("time", "pos", "quat", "vel", "q_des")}

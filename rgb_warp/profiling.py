@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import torch
 
+from rgb_warp import spline
 from rgb_warp.backends.base import SimState
 from rgb_warp.controller import RLController
 from rgb_warp.costs import TaskCost
@@ -52,8 +53,8 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     start = torch.as_tensor(state.qpos, dtype=torch.float32, device=backend.device)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
     cost = lambda r: cost_spec(r, start)
-    targets = torch.tensor(setup.info.q_default, dtype=torch.float32, device=backend.device).expand(
-        num_samples, planner.horizon_steps, -1).contiguous()
+    # bare physics gets the same kind of noisy targets as the plans (noise makes the solver work harder)
+    targets = spline.interpolate(mean.to(backend.device) + planner.sample(mean.to(backend.device)), planner.W)
     device = backend.device
     for _ in range(warmup):
         planner.plan(state, mean, cost)
@@ -113,3 +114,44 @@ def environment() -> dict:
         except OSError:
             pass
     return info
+
+
+def rollout_overhead(setup: Setup, num_samples: int = 128, horizon_steps: int = 10, repeats: int = 5) -> dict:
+    """mujoco.rollout against N x T raw mj_step calls, same start state and noisy targets (DESIGN §3.4)."""
+    from mujoco import rollout as mj_rollout
+
+    model = setup.planner_model
+    state = walking_state(setup)
+    config = MPPIConfig(num_samples=num_samples)
+    rng = np.random.default_rng(0)
+    targets = setup.info.q_default + rng.normal(0, config.sigma, (num_samples, 1, model.nu))
+    targets = np.repeat(targets, horizon_steps, axis=1)
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    data.qpos[:], data.qvel[:], data.time = state.qpos, state.qvel, state.time
+    x0 = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, x0, spec)
+
+    def raw():
+        for n in range(num_samples):
+            mujoco.mj_setState(model, data, x0, spec)
+            data.qacc_warmstart[:] = state.qacc_warmstart
+            for t in range(horizon_steps):
+                data.ctrl[:] = targets[n, t]
+                mujoco.mj_step(model, data)
+
+    def best(fn):
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return min(times) * 1e3
+
+    out = {"raw_mj_step_ms": best(raw), "num_samples": num_samples, "horizon_steps": horizon_steps}
+    for nthread in sorted({1, __import__("os").cpu_count() or 1}):
+        datas = [mujoco.MjData(model) for _ in range(nthread)]
+        with mj_rollout.Rollout(nthread=nthread) as pool:
+            run = lambda: pool.rollout(model, datas, x0[None], targets, initial_warmstart=state.qacc_warmstart[None])
+            out[f"rollout_{nthread}_threads_ms"] = best(run)
+    return out

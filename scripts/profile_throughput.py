@@ -12,7 +12,7 @@ from pathlib import Path
 import torch
 
 from rgb_warp.factory import load_setup
-from rgb_warp.profiling import environment, profile_one
+from rgb_warp.profiling import environment, profile_one, rollout_overhead
 
 
 def main(argv=None) -> int:
@@ -23,6 +23,7 @@ def main(argv=None) -> int:
     p.add_argument("--plans", type=int, default=100)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--quick", action="store_true", help="N 16 and 32, 5 plans: a smoke run")
+    p.add_argument("--overhead", action="store_true", help="also time mujoco.rollout against raw mj_step calls")
     p.add_argument("--json", type=Path, default=Path("results/throughput.json"))
     args = p.parse_args(argv)
     if args.quick:
@@ -50,8 +51,12 @@ def main(argv=None) -> int:
         print(f"| {r['backend']} | {r['num_samples']} | {r['plan']['median_ms']:.2f} | {r['plan']['mean_ms']:.2f} |"
               f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} | {r['plan_over_physics']:.2f} |"
               f" {r['steps_per_s']/1e6:.3f} | {r['cuda_graph']} |")
+    result = {"environment": env, "rows": rows}
+    if args.overhead:
+        result["rollout_overhead"] = rollout_overhead(setup)
+        print("\nmujoco.rollout vs raw mj_step (N=128, T=10, same noisy targets, best of 5):", result["rollout_overhead"])
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"environment": env, "rows": rows}, indent=2))
+    args.json.write_text(json.dumps(result, indent=2))
     print(f"\nwritten to {args.json}")
     return 0
 

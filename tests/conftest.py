@@ -29,3 +29,10 @@ def info(model):
 @pytest.fixture(autouse=True)
 def _torch_threads():
     torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="session")
+def setup(assets):
+    from rgb_warp.factory import load_setup
+
+    return load_setup("fastsac", assets)

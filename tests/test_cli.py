@@ -1,0 +1,56 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rgb_warp.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_run_warp_rl_prints_metrics_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    assert main(["--controller", "rl", "--experiment", "straight_walk", "--duration", "0.5", "--seed", "0", "1",
+                 "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for label in ("lateral RMSE", "vx RMSE", "heading drift", "mean pelvis height", "fell"):
+        assert label in printed
+    data = json.loads(out.read_text())
+    assert len(data["runs"]) == 2 and {r["seed"] for r in data["runs"]} == {0, 1}
+    for key in ("fell", "final_x", "final_y", "final_yaw_deg", "lateral_rmse", "vx_rmse", "vy_rmse", "vx_rmse_1s",
+                "vy_rmse_1s", "heading_drift_deg", "mean_height"):
+        assert key in data["runs"][0]
+    assert "straight_walk/rl" in data["summary"]
+
+
+def test_compare_rgb_short(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["--compare", "--experiment", "squat", "--backend", "mujoco", "-N", "8", "--duration", "0.1",
+                 "--json", str(out)]) == 0
+    summary = json.loads(out.read_text())["summary"]
+    assert {"squat/rl", "squat/rgb"} <= set(summary)
+    assert "height_rmse" in summary["squat/rgb"] and summary["squat/rgb"]["plans"]["mean"] > 0
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--sigma", "0"], "must be > 0"),
+    (["--num-samples", "-3"], "must be > 0"),
+    (["--horizon", "0.001"], "shorter than one physics step"),
+    (["--joints", "left_knee_joint,nope"], "unknown joint names"),
+    (["--experiment", "backflip"], "invalid choice"),
+])
+def test_invalid_options_refused_before_running(args, message):
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), *args],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert message in result.stderr
+
+
+def test_wrong_policy_file_is_refused(tmp_path):
+    bad = tmp_path / "policy.onnx"
+    bad.write_bytes(b"garbage")
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), "--policy", str(bad)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "not a readable ONNX file" in result.stderr

@@ -1,0 +1,55 @@
+"""Short closed loops in plain MuJoCo: determinism, pure-RL equivalence, and RGB steering where RL drifts."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from rgb_warp.costs import TaskCost
+from rgb_warp.experiments import get_experiment
+from rgb_warp.factory import make_controller
+from rgb_warp.loop import perturbed_start, run_episode, yaw_of
+from rgb_warp.metrics import episode_metrics
+from rgb_warp.mppi import MPPIConfig
+
+WALK = get_experiment("straight_walk")
+
+
+def test_rl_episode_is_deterministic_and_seeded(setup):
+    runs = [run_episode(setup.world, make_controller(setup, WALK, "rl"), 1.0, seed=s) for s in (3, 3, 4)]
+    np.testing.assert_array_equal(runs[0].base_pos, runs[1].base_pos)
+    assert not np.allclose(runs[0].base_pos[-1], runs[2].base_pos[-1])
+
+
+def test_rl_walks_two_seconds(setup):
+    traj = run_episode(setup.world, make_controller(setup, WALK, "rl"), 2.0, seed=0)
+    m = episode_metrics(traj, WALK)
+    assert not m["fell"] and m["final_x"] > 0.8 and 0.70 < m["mean_height"] < 0.80
+
+
+def test_rgb_without_cost_terms_is_pure_rl(setup):
+    rgb = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco")
+    rgb.cost = TaskCost()
+    a = run_episode(setup.world, rgb, 0.5, seed=1)
+    b = run_episode(setup.world, make_controller(setup, WALK, "rl"), 0.5, seed=1)
+    np.testing.assert_array_equal(a.q_des, b.q_des)
+    assert rgb.planner.stats.plans == 0
+
+
+@pytest.mark.slow
+def test_rgb_steers_back_where_rl_drifts(setup):
+    """From a 5° heading offset, RL walks on along the wrong heading and drifts sideways; RGB turns back."""
+    start = perturbed_start(setup.world, 0, 0.0)
+    yaw = math.radians(5.0)
+    start.qpos[3:7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    mujoco.mj_forward(setup.world, start)
+    result = {}
+    for kind in ("rl", "rgb"):
+        ctrl = make_controller(setup, WALK, kind, MPPIConfig(num_samples=32), backend="mujoco")
+        traj = run_episode(setup.world, ctrl, 3.0, initial=start)
+        last = traj.time >= traj.time[-1] - 1.0  # one gait period: the sway averages out
+        lateral_error = np.mean(np.abs(traj.base_pos[last, 1] - start.qpos[1]))
+        result[kind] = (abs(math.degrees(yaw_of(traj.base_quat[-1]))), lateral_error)
+    (rl_yaw, rl_lateral), (rgb_yaw, rgb_lateral) = result["rl"], result["rgb"]
+    assert rl_yaw > 4.0 and rgb_yaw < 1.0
+    assert rgb_lateral < 0.5 * rl_lateral
