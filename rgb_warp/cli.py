@@ -1,22 +1,32 @@
-"""Command line of scripts/run_warp.py (also installed as `rgb-warp`)."""
+"""Command line of scripts/run_warp.py (also installed as `rgb-warp`): experiments, table, JSON, plots."""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 import time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+import torch
+from tqdm import tqdm
 
 from rgb_warp.assets import AssetError
 from rgb_warp.experiments import EXPERIMENTS, get_experiment
-from rgb_warp.factory import BACKENDS, load_setup, make_controller, planner_metrics
+from rgb_warp.factory import BACKENDS, load_setup, make_controller, planner_metrics, resolve_backend
 from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import PolicyFileError
 
+# The paper's reported figures (RGB paper, Sec. IV), for the table.
+PAPER = {
+    "straight_walk": {
+        "rl": {"lateral_rmse": 0.339, "vx_rmse": 0.806, "vy_rmse": 0.046},
+        "rgb": {"lateral_rmse": 0.022, "vx_rmse": 0.773, "vy_rmse": 0.021, "update_rate_hz_mean": 280.0},
+    },
+}
 # Rows of the printed table: (metric key, label, format)
 TABLE_ROWS = [
     ("fell", "fell", "{}"),
@@ -36,8 +46,14 @@ TABLE_ROWS = [
     ("plans", "plans", "{}"),
     ("plan_latency_ms_median", "plan latency median [ms]", "{:.1f}"),
     ("plan_latency_ms_p95", "plan latency p95 [ms]", "{:.1f}"),
+    ("update_rate_hz_mean", "update rate mean [Hz]", "{:.0f}"),
+    ("update_rate_hz_median", "update rate median [Hz]", "{:.0f}"),
+    ("update_rate_hz_p5", "update rate p5 [Hz]", "{:.0f}"),
+    ("staleness_ms_mean", "plan staleness mean [ms]", "{:.1f}"),
+    ("real_time_factor", "real-time factor", "{:.2f}"),
     ("wall_time_s", "wall time [s]", "{:.1f}"),
 ]
+QUICK = {"duration": 0.5, "num_samples": 16}
 
 
 def positive(kind):
@@ -52,14 +68,19 @@ def positive(kind):
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description="RL-guided whole-body MPPI (RGB) on the Unitree G1.")
-    p.add_argument("--experiment", default="straight_walk", choices=sorted(EXPERIMENTS) + ["all"])
-    p.add_argument("--controller", default="rgb", choices=["rl", "rgb"])
-    p.add_argument("--compare", action="store_true", help="run RL and RGB side by side on the same seeds")
-    p.add_argument("--backend", default="auto", choices=BACKENDS)
+    p.add_argument("--experiment", default="all", choices=sorted(EXPERIMENTS) + ["all"])
+    p.add_argument("--controller", default="both", choices=["rl", "rgb", "both"])
+    p.add_argument("--compare", action="store_true", help="same as --controller both")
+    p.add_argument("--backend", default="auto", choices=BACKENDS, help="auto: warp on a CUDA GPU, else mujoco")
+    p.add_argument("--mode", default="auto", choices=["auto", "sync", "async"],
+                   help="sync: planner every 1/replan-rate s of simulated time while the world waits "
+                        "(deterministic); async: real-time world, planner in its own thread (the paper's "
+                        "setting); auto: async with the warp backend on a GPU, else sync")
     p.add_argument("--policy", default="fastsac", help="'fastsac', 'ppo' or a path to an ONNX policy")
-    p.add_argument("--seed", type=int, nargs="+", default=[0], help="one or more seeds (start perturbation, noise)")
+    p.add_argument("--seed", "--seeds", dest="seed", type=int, nargs="+", default=[0],
+                   help="one or more seeds (start perturbation, planner noise)")
     p.add_argument("--joint-noise", type=float, default=0.02, help="start joint perturbation, ±rad (0: none)")
-    p.add_argument("--duration", type=positive(float), help="override the experiment's duration [s]")
+    p.add_argument("--duration", type=positive(float), help="override the experiments' durations [s]")
     p.add_argument("--num-samples", "-N", type=positive(int), default=128)
     p.add_argument("--horizon", type=positive(float), default=0.02, help="[s]")
     p.add_argument("--knots", type=positive(int), default=2)
@@ -67,9 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sigma", type=positive(float), default=0.2)
     p.add_argument("--temperature", "--lambda", dest="temperature", type=positive(float), default=0.01)
     p.add_argument("--joints", default="all", help="'all', 'legs' or comma-separated joint names")
-    p.add_argument("--replan-rate", type=positive(float), default=280.0, help="plans per simulated second")
+    p.add_argument("--replan-rate", type=positive(float), default=280.0, help="sync mode: plans per simulated s")
     p.add_argument("--no-warm-start", action="store_true", help="start every plan from the prior's target")
-    p.add_argument("--json", type=Path, help="write the metrics as JSON here")
+    p.add_argument("--out", type=Path, help="output folder (default results/<date-time>)")
+    p.add_argument("--json", type=Path, help="also write the metrics JSON here")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quick", action="store_true",
+                   help=f"smoke run: {QUICK['duration']} s episodes, N={QUICK['num_samples']}")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar per episode (default: when on a terminal)")
     return p
 
 
@@ -87,30 +114,48 @@ def mppi_config(args, seed: int) -> MPPIConfig:
     )
 
 
-def run_one(setup, experiment, kind, args, seed) -> dict:
+def resolve_mode(mode: str, backend: str) -> str:
+    if mode != "auto":
+        return mode
+    return "async" if backend == "warp" and torch.cuda.is_available() else "sync"
+
+
+def run_one(setup, experiment, kind, args, seed):
     config = mppi_config(args, seed) if kind == "rgb" else None
-    controller = make_controller(
-        setup, experiment, kind, config, args.backend, args.replan_rate, warm_start=not args.no_warm_start
-    )
+    mode = args.mode if kind == "rgb" else "sync"
+    controller = make_controller(setup, experiment, kind, config, args.backend, args.replan_rate,
+                                 warm_start=not args.no_warm_start, mode=mode)
     duration = args.duration or experiment.duration
-    start = time.perf_counter()
-    traj = run_episode(setup.world, controller, duration, seed=seed, joint_noise=args.joint_noise)
+    steps = int(round(duration / setup.world.opt.timestep))
+    bar = tqdm(total=steps, desc=f"{experiment.name} {kind} seed {seed}", unit="step", leave=False,
+               disable=not args.progress, mininterval=0.5)
+    progress = lambda i, n: bar.update(i - bar.n)
+    try:
+        traj = run_episode(setup.world, controller, duration, seed=seed, joint_noise=args.joint_noise,
+                           progress=progress, realtime=(mode == "async"))
+    finally:
+        bar.close()
     metrics = episode_metrics(traj, experiment)
     metrics.update(planner_metrics(controller))
-    metrics.update({"controller": kind, "seed": seed, "policy": args.policy, "wall_time_s": time.perf_counter() - start})
-    return metrics
+    metrics.update({"controller": kind, "seed": seed, "policy": args.policy, "mode": mode,
+                    "wall_time_s": traj.wall_time, "real_time_factor": traj.real_time_factor})
+    if mode == "async" and traj.real_time_factor < 0.95:
+        print(f"  note: this machine could not keep the world in real time (real-time factor "
+              f"{traj.real_time_factor:.2f}); async figures are for a slowed-down world")
+    return metrics, traj
 
 
 def summarise(runs: list[dict]) -> dict:
-    """Mean and spread (std, min, max) of every numeric metric over seeds."""
+    """Mean and spread (std, min, max) of every numeric metric over seeds; counts for flags."""
     out = {}
     for key in runs[0]:
-        values = [r[key] for r in runs]
-        if all(isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None for v in values):
-            arr = np.array(values, dtype=float)
-            out[key] = {"mean": float(arr.mean()), "std": float(arr.std()), "min": float(arr.min()), "max": float(arr.max())}
-        elif all(isinstance(v, bool) for v in values):
+        values = [r.get(key) for r in runs]
+        if all(isinstance(v, bool) for v in values):
             out[key] = {"count": int(sum(values)), "of": len(values)}
+        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            arr = np.array(values, dtype=float)
+            out[key] = {"mean": float(arr.mean()), "std": float(arr.std()), "min": float(arr.min()),
+                        "max": float(arr.max())}
     return out
 
 
@@ -120,19 +165,25 @@ def format_cell(summary: dict, key: str, fmt: str) -> str:
     s = summary[key]
     if "count" in s:
         return f"{s['count']}/{s['of']}"
-    text = fmt.format(s["mean"] if fmt != "{}" else int(round(s["mean"])))
-    return text + (f" ± {fmt.format(s['std']).lstrip('+')}" if s["std"] > 0 and fmt != "{}" else "")
+    if fmt == "{}":
+        return str(int(round(s["mean"])))
+    text = fmt.format(s["mean"])
+    return text + (f" ± {fmt.format(s['std']).lstrip('+')}" if s["std"] > 0 else "")
 
 
 def print_table(experiment: str, columns: dict[str, dict]) -> None:
-    names = list(columns)
-    width = 26
+    paper = PAPER.get(experiment, {})
+    headers = list(columns) + [f"paper {k}" for k in columns if k in paper]
+    cells = {name: columns[name] for name in columns}
+    cells.update({f"paper {k}": {m: {"mean": v, "std": 0.0} for m, v in paper[k].items()}
+                  for k in columns if k in paper})
+    width = 27
     print(f"\n== {experiment} ==")
-    print(f"{'metric':<{width}}" + "".join(f"{n:>24}" for n in names))
+    print(f"{'metric':<{width}}" + "".join(f"{n:>22}" for n in headers))
     for key, label, fmt in TABLE_ROWS:
-        if all(key not in columns[n] for n in names):
+        if all(key not in cells[n] for n in headers):
             continue
-        print(f"{label:<{width}}" + "".join(f"{format_cell(columns[n], key, fmt):>24}" for n in names))
+        print(f"{label:<{width}}" + "".join(f"{format_cell(cells[n], key, fmt):>22}" for n in headers))
 
 
 def main(argv=None) -> int:
@@ -140,12 +191,19 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.joint_noise < 0:
         parser.error("--joint-noise must be >= 0")
+    if args.quick:
+        args.duration = args.duration or QUICK["duration"]
+        args.num_samples = QUICK["num_samples"]
+    if args.progress is None:
+        args.progress = sys.stderr.isatty()
     try:
         config = mppi_config(args, 0)
-    except ValueError as exc:
-        parser.error(f"invalid planner option: {exc}")
-    experiments = sorted(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    controllers = ["rl", "rgb"] if args.compare else [args.controller]
+        args.backend = resolve_backend(args.backend)
+        args.mode = resolve_mode(args.mode, args.backend)
+        if args.backend == "warp":
+            import rgb_warp.backends.warp  # noqa: F401  (fail here, not mid-run, if MuJoCo Warp is missing)
+    except (ValueError, ImportError) as exc:
+        parser.error(f"invalid option: {exc}")
     try:
         setup = load_setup(args.policy)
     except (PolicyFileError, AssetError) as exc:
@@ -155,23 +213,39 @@ def main(argv=None) -> int:
         config.joint_indices(setup.info.joint_names)
     except ValueError as exc:
         parser.error(f"invalid planner option: {exc}")
-    results = {"runs": [], "summary": {}}
+    experiments = sorted(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    controllers = ["rl", "rgb"] if (args.compare or args.controller == "both") else [args.controller]
+    out = args.out or Path("results") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"backend {args.backend}, mode {args.mode}, policy {args.policy}, seeds {args.seed}, "
+          f"N {args.num_samples}, horizon {args.horizon} s, knots {args.knots}, sigma {args.sigma}, "
+          f"lambda {args.temperature}")
+    results = {"options": {k: str(v) for k, v in vars(args).items()}, "runs": [], "summary": {}, "plots": []}
     for name in experiments:
         experiment = get_experiment(name)
-        columns = {}
+        columns, first_traj = {}, {}
         for kind in controllers:
             runs = []
             for seed in args.seed:
-                print(f"[{name}] {kind} seed {seed} ...", flush=True)
-                runs.append(run_one(setup, experiment, kind, args, seed))
+                metrics, traj = run_one(setup, experiment, kind, args, seed)
+                runs.append(metrics)
+                first_traj.setdefault(kind, traj)
+                print(f"[{name}] {kind} seed {seed}: lateral RMSE {metrics['lateral_rmse']:.4f} m, "
+                      f"fell {metrics['fell']}, {metrics['wall_time_s']:.1f} s", flush=True)
             results["runs"].extend(runs)
             columns[kind] = summarise(runs)
             results["summary"][f"{name}/{kind}"] = columns[kind]
         print_table(name, columns)
+        if not args.no_plots:
+            from rgb_warp.plots import plot_experiment
+
+            results["plots"] += [str(p) for p in plot_experiment(experiment, first_traj, out)]
+    text = json.dumps(results, indent=2)
+    (out / "results.json").write_text(text)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
-        print(f"\nmetrics written to {args.json}")
+        args.json.write_text(text)
+    print(f"\nresults (JSON, plots of seed {args.seed[0]}) in {out.resolve()}")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Controllers the loop can run: the pure RL prior, and (see RLGuidedMPPI) the prior refined by MPPI."""
 from __future__ import annotations
 
+import threading
 import time
 
 import mujoco
@@ -66,8 +67,8 @@ class RLGuidedMPPI:
         self.warm_start = warm_start
         self.cost_extras = cost_extras or {}
         self.physics_dt = physics_dt
-        self.plan_times: list[float] = []
-        self.plan_latencies: list[float] = []
+        self.plan_times: list[float] = []  # simulated start time of each plan
+        self.plan_latencies: list[float] = []  # wall seconds per plan
 
     def reset(self, data: mujoco.MjData) -> None:
         self.rl.reset(data)
@@ -87,8 +88,7 @@ class RLGuidedMPPI:
         W = spline.interpolation_matrix(self.plan.knot_times, times, self.plan.kind).float()
         return spline.interpolate(self.plan.knots, W)
 
-    def replan(self, data: mujoco.MjData, prior_updated: bool) -> Plan:
-        state = SimState.from_data(data)
+    def replan(self, state: SimState, prior_updated: bool) -> Plan:
         mean = self._mean_knots(state.time, prior_updated)
         cost = lambda rollout: self.cost(rollout, self.start, **self.cost_extras)
         start = time.perf_counter()
@@ -104,8 +104,73 @@ class RLGuidedMPPI:
         if self.cost.empty:
             return q_rl
         if self.plan is None or data.time + 1e-9 >= self.next_plan_time:
-            self.plan = self.replan(data, self.prior_dirty)
+            self.plan = self.replan(SimState.from_data(data), self.prior_dirty)
             self.prior_dirty = False
             while self.next_plan_time <= data.time + 1e-9:
                 self.next_plan_time += self.replan_period
         return self.plan.target_at(data.time).cpu().numpy().astype(float)
+
+
+class AsyncRLGuidedMPPI(RLGuidedMPPI):
+    """RGB as in the paper's implementation: the planner runs in its own thread, always from the latest
+    world state; each finished plan is applied at once, evaluated at the current time, as a correction on
+    the prior's current target. Before the first plan the prior acts alone. Use with a real-time loop.
+    """
+
+    def reset(self, data: mujoco.MjData) -> None:
+        self.close()
+        super().reset(data)
+        self._lock = threading.Lock()
+        self._new_state = threading.Event()
+        self._stop = threading.Event()
+        self._snapshot: tuple[SimState, bool] | None = None
+        self._latest: Plan | None = None
+        self._error: BaseException | None = None
+        self.plan_done_wall: list[float] = []  # wall clock at each plan's completion
+        self.staleness: list[float] = []  # simulated age of the applied plan at each physics step
+        if not self.cost.empty:
+            self._thread = threading.Thread(target=self._work, name="rgb-planner", daemon=True)
+            self._thread.start()
+
+    def _work(self) -> None:
+        try:
+            while not self._stop.is_set():
+                if not self._new_state.wait(timeout=0.1):
+                    continue
+                with self._lock:
+                    state, prior_dirty = self._snapshot
+                    self._snapshot = (state, False)
+                    self._new_state.clear()
+                plan = self.replan(state, prior_dirty)
+                with self._lock:
+                    self._latest = plan
+                    self.plan = plan  # the next warm start shifts this plan
+                self.plan_done_wall.append(time.perf_counter())
+        except BaseException as exc:  # surfaced in act(): a dead planner must not go unnoticed
+            self._error = exc
+
+    def act(self, data: mujoco.MjData) -> np.ndarray:
+        if self._error is not None:
+            raise RuntimeError("the asynchronous planner thread failed") from self._error
+        prior_step = self.rl.step_count % self.rl.decimation == 0
+        q_rl = self.rl.act(data)
+        if self.cost.empty:
+            return q_rl
+        with self._lock:
+            dirty = prior_step or (self._snapshot is not None and self._snapshot[1])
+            self._snapshot = (SimState.from_data(data), dirty)
+            plan = self._latest
+        self._new_state.set()
+        if plan is None:
+            return q_rl
+        self.staleness.append(data.time - plan.t0)
+        # the plan's correction rides on the prior's current target: a plan that finished after the prior
+        # moved on (50 Hz) still corrects the new target instead of replaying the old one
+        return (q_rl + plan.correction_at(data.time).numpy()).astype(float)
+
+    def close(self) -> None:
+        thread = getattr(self, "_thread", None)
+        if thread is not None:
+            self._stop.set()
+            thread.join(timeout=5.0)
+            self._thread = None

@@ -9,7 +9,7 @@ import torch
 
 from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
-from rgb_warp.controller import RLController, RLGuidedMPPI
+from rgb_warp.controller import AsyncRLGuidedMPPI, RLController, RLGuidedMPPI
 from rgb_warp.costs import TaskCost
 from rgb_warp.experiments import Experiment
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
@@ -17,6 +17,7 @@ from rgb_warp.prior import Policy
 from rgb_warp.robot import RobotInfo, build_model, robot_info
 
 BACKENDS = ("auto", "mujoco", "warp")
+MODES = ("sync", "async")
 
 
 @dataclass
@@ -66,6 +67,7 @@ def make_controller(
     backend: str = "auto",
     replan_rate: float = 280.0,
     warm_start: bool = True,
+    mode: str = "sync",
 ):
     if kind == "rl":
         return RLController(setup.policy, setup.info.q_default, experiment.command, setup.world.opt.timestep)
@@ -79,7 +81,10 @@ def make_controller(
         "kd": setup.policy.meta.kd,
         "limit": setup.info.effort_limit,
     }
-    return RLGuidedMPPI(
+    if mode not in MODES:
+        raise ValueError(f"unknown loop mode {mode!r}; choose from {MODES}")
+    cls = AsyncRLGuidedMPPI if mode == "async" else RLGuidedMPPI
+    return cls(
         setup.policy,
         setup.info.q_default,
         experiment.command,
@@ -98,7 +103,20 @@ def planner_metrics(controller) -> dict:
         return {}
     lat = np.array(controller.plan_latencies) * 1e3
     stats = controller.planner.stats
+    extra = {}
+    if isinstance(controller, AsyncRLGuidedMPPI) and len(controller.plan_done_wall) > 1:
+        rates = 1.0 / np.diff(controller.plan_done_wall)
+        stale = np.array(controller.staleness) * 1e3
+        extra = {
+            "update_rate_hz_mean": float(len(controller.plan_done_wall) - 1)
+            / (controller.plan_done_wall[-1] - controller.plan_done_wall[0]),
+            "update_rate_hz_median": float(np.median(rates)),
+            "update_rate_hz_p5": float(np.percentile(rates, 5)),
+            "staleness_ms_mean": float(stale.mean()) if stale.size else float("nan"),
+            "staleness_ms_p95": float(np.percentile(stale, 95)) if stale.size else float("nan"),
+        }
     return {
+        **extra,
         "plans": stats.plans,
         "plan_latency_ms_mean": float(lat.mean()) if lat.size else float("nan"),
         "plan_latency_ms_median": float(np.median(lat)) if lat.size else float("nan"),

@@ -1,6 +1,7 @@
 """Closed loop in plain MuJoCo: physics at 500 Hz, controller asked for joint targets every physics step."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -28,6 +29,8 @@ class Trajectory:
     q_des: np.ndarray  # [S, J]
     fell: bool
     fall_time: float | None
+    wall_time: float = float("nan")
+    real_time_factor: float = float("nan")  # simulated seconds per wall second
 
 
 def yaw_of(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -53,8 +56,13 @@ def run_episode(
     joint_noise: float = 0.02,
     progress=None,
     initial: mujoco.MjData | None = None,
+    realtime: bool = False,
 ) -> Trajectory:
-    """Run ``controller`` for ``duration`` s from a seeded standing start, or from a copy of ``initial``."""
+    """Run ``controller`` for ``duration`` s from a seeded standing start, or from a copy of ``initial``.
+
+    ``realtime``: the world is paced by the wall clock (asynchronous planning); if the machine cannot keep
+    up, the episode runs slower and ``Trajectory.real_time_factor`` (< 1) says by how much.
+    """
     if initial is not None:
         data = mujoco.MjData(model)
         mujoco.mj_copyData(data, model, initial)
@@ -64,7 +72,34 @@ def run_episode(
     steps = int(round(duration / model.opt.timestep))
     rec = {k: [] for k in ("time", "pos", "quat", "vel", "q_des")}
     fall_time = None
+    wall_start = time.perf_counter()
+    t_start = data.time
+    try:
+        fall_time = _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress)
+    finally:
+        close = getattr(controller, "close", None)
+        if close is not None:
+            close()
+    wall = time.perf_counter() - wall_start
+    return Trajectory(
+        time=np.array(rec["time"]),
+        base_pos=np.array(rec["pos"]),
+        base_quat=np.array(rec["quat"]),
+        base_lin_vel=np.array(rec["vel"]),
+        q_des=np.array(rec["q_des"]),
+        fell=fall_time is not None,
+        fall_time=fall_time,
+        wall_time=wall,
+        real_time_factor=(data.time - t_start) / wall if wall > 0 else float("inf"),
+    )
+
+
+def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress):
     for i in range(steps):
+        if realtime:
+            lag = (data.time - t_start) - (time.perf_counter() - wall_start)
+            if lag > 0:
+                time.sleep(lag)
         q_des = controller.act(data)
         rec["time"].append(data.time)
         rec["pos"].append(data.qpos[0:3].copy())
@@ -76,16 +111,7 @@ def run_episode(
         if not np.all(np.isfinite(data.qpos)):
             raise FloatingPointError(f"world simulation produced a non-finite state at t = {data.time:.3f} s")
         if data.qpos[2] < FALL_HEIGHT:
-            fall_time = data.time
-            break
+            return data.time
         if progress is not None:
             progress(i + 1, steps)
-    return Trajectory(
-        time=np.array(rec["time"]),
-        base_pos=np.array(rec["pos"]),
-        base_quat=np.array(rec["quat"]),
-        base_lin_vel=np.array(rec["vel"]),
-        q_des=np.array(rec["q_des"]),
-        fell=fall_time is not None,
-        fall_time=fall_time,
-    )
+    return None

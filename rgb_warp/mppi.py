@@ -83,6 +83,7 @@ class Plan:
     knots: torch.Tensor  # [H, J]
     knot_times: torch.Tensor  # [H] relative to t0
     kind: str
+    base: torch.Tensor | None = None  # [H, J] the mean knots the plan refined (the prior's, or a warm start)
     costs: torch.Tensor | None = None  # [N] of the last iteration
     ess: float = float("nan")
     num_diverged: int = 0
@@ -92,12 +93,20 @@ class Plan:
     def target_at(self, t: float) -> torch.Tensor:
         """The plan evaluated at absolute time t (held constant past its last knot), on the host:
         the world's PD loop asks every physics step, and the knots come off the device once per plan."""
+        return self._host_eval(t, 0)
+
+    def correction_at(self, t: float) -> torch.Tensor:
+        """What the plan adds to its base (refined minus base) at absolute time t, on the host."""
+        return self._host_eval(t, 0) - self._host_eval(t, 1)
+
+    def _host_eval(self, t: float, which: int) -> torch.Tensor:
         if self._host is None:
-            self._host = (self.knots.detach().cpu(), self.knot_times.detach().cpu())
-        knots, knot_times = self._host
+            base = self.knots if self.base is None else self.base
+            self._host = (self.knots.detach().cpu(), base.detach().cpu(), self.knot_times.detach().cpu())
+        knot_times = self._host[2]
         query = torch.tensor([t - self.t0], dtype=knot_times.dtype)
-        W = spline.interpolation_matrix(knot_times, query, self.kind).to(knots.dtype)
-        return spline.interpolate(knots, W)[0]
+        W = spline.interpolation_matrix(knot_times, query, self.kind).to(self._host[which].dtype)
+        return spline.interpolate(self._host[which], W)[0]
 
 
 @dataclass
@@ -179,5 +188,7 @@ class KnotMPPI:
         self.stats.diverged_rollouts += diverged
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
-        knots = mean_knots.to(self.device, torch.float32) if all_diverged else mean
-        return Plan(state.time, knots, self.knot_times, self.config.interpolation, costs, ess, diverged, all_diverged)
+        base = mean_knots.to(self.device, torch.float32)
+        knots = base if all_diverged else mean
+        return Plan(state.time, knots, self.knot_times, self.config.interpolation, base, costs, ess, diverged,
+                    all_diverged)

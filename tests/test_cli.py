@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_run_warp_rl_prints_metrics_and_writes_json(tmp_path, capsys):
     out = tmp_path / "m.json"
     assert main(["--controller", "rl", "--experiment", "straight_walk", "--duration", "0.5", "--seed", "0", "1",
-                 "--json", str(out)]) == 0
+                 "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
     printed = capsys.readouterr().out
     for label in ("lateral RMSE", "vx RMSE", "heading drift", "mean pelvis height", "fell"):
         assert label in printed
@@ -28,7 +28,7 @@ def test_run_warp_rl_prints_metrics_and_writes_json(tmp_path, capsys):
 def test_compare_rgb_short(tmp_path, capsys):
     out = tmp_path / "c.json"
     assert main(["--compare", "--experiment", "squat", "--backend", "mujoco", "-N", "8", "--duration", "0.1",
-                 "--json", str(out)]) == 0
+                 "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
     summary = json.loads(out.read_text())["summary"]
     assert {"squat/rl", "squat/rgb"} <= set(summary)
     assert "height_rmse" in summary["squat/rgb"] and summary["squat/rgb"]["plans"]["mean"] > 0
@@ -54,3 +54,16 @@ def test_wrong_policy_file_is_refused(tmp_path):
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), "--policy", str(bad)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "not a readable ONNX file" in result.stderr
+
+
+def test_quick_smoke_run_writes_results_and_plots(tmp_path):
+    """The main job end to end in its CI-sized form: both experiments, RL vs RGB, JSON and PNGs."""
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), "--quick", "--out", str(tmp_path)],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "== straight_walk ==" in result.stdout and "== squat ==" in result.stdout
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert {"straight_walk/rl", "straight_walk/rgb", "squat/rl", "squat/rgb"} <= set(data["summary"])
+    for name in ("straight_walk.png", "squat.png"):
+        png = tmp_path / name
+        assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
