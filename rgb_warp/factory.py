@@ -124,5 +124,6 @@ def planner_metrics(controller) -> dict:
         "ess_median": float(np.median(stats.ess)) if stats.ess else float("nan"),
         "diverged_rollouts": stats.diverged_rollouts,
         "all_diverged_events": stats.all_diverged_events,
+        "overflowed_rollouts": stats.overflowed_rollouts,
         "backend": controller.planner.backend.name,
     }

@@ -113,7 +113,8 @@ class Plan:
 class PlannerStats:
     plans: int = 0
     all_diverged_events: int = 0
-    diverged_rollouts: int = 0
+    diverged_rollouts: int = 0  # including overflowed ones
+    overflowed_rollouts: int = 0  # contact/constraint buffer overflow (MuJoCo Warp)
     ess: list[float] = field(default_factory=list)
 
 
@@ -166,29 +167,36 @@ class KnotMPPI:
         mean_knots: torch.Tensor,
         cost: Callable[[Rollout], torch.Tensor],
     ) -> Plan:
-        """Refine ``mean_knots`` [H, J] from ``state``; cost(rollout) -> S [N]."""
-        mean = mean_knots.to(self.device, torch.float32)
-        costs, weights, diverged = None, None, 0
-        all_diverged = False
+        """Refine ``mean_knots`` [H, J] from ``state``; cost(rollout) -> S [N].
+
+        Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
+        the update is skipped (the prior's knots are returned) and counted. One host sync, at the end.
+        """
+        base = mean_knots.to(self.device, torch.float32)
+        mean = base
+        diverged = torch.zeros((), dtype=torch.long, device=self.device)
+        overflowed = torch.zeros((), dtype=torch.long, device=self.device)
+        any_finite = torch.ones((), dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
             eps = self.sample(mean)
-            targets = spline.interpolate(mean + eps, self.W)
-            rollout = self.backend.rollout(state, targets)
+            rollout = self.backend.rollout(state, spline.interpolate(mean + eps, self.W))
             costs = cost(rollout)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
-            diverged += int(bad.sum())
+            diverged = diverged + bad.sum()
+            if rollout.overflow is not None:
+                overflowed = overflowed + rollout.overflow.sum()
             weights = importance_weights(costs, self.config.temperature)
-            if not bool(torch.isfinite(costs).any()):
-                all_diverged = True  # keep the prior: no information to update with
-                break
-            mean = mean + torch.einsum("n,nhj->hj", weights, eps)
-        ess = effective_sample_size(weights) if not all_diverged else 0.0
+            any_finite = any_finite & (~bad).any()
+            mean = torch.where(any_finite, mean + torch.einsum("n,nhj->hj", weights, eps), base)
+        ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
+        ess, diverged, overflowed, ok = torch.stack([ess, diverged.float(), overflowed.float(),
+                                                     any_finite.float()]).tolist()
+        all_diverged = ok == 0.0
         self.stats.plans += 1
-        self.stats.diverged_rollouts += diverged
+        self.stats.diverged_rollouts += int(diverged)
+        self.stats.overflowed_rollouts += int(overflowed)
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
-        base = mean_knots.to(self.device, torch.float32)
-        knots = base if all_diverged else mean
-        return Plan(state.time, knots, self.knot_times, self.config.interpolation, base, costs, ess, diverged,
+        return Plan(state.time, mean, self.knot_times, self.config.interpolation, base, costs, ess, int(diverged),
                     all_diverged)

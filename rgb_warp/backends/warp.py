@@ -45,10 +45,6 @@ def default_device() -> str:
     return "cuda:0" if torch.cuda.is_available() else "cpu"
 
 
-class BufferOverflowError(RuntimeError):
-    pass
-
-
 class WarpBackend(RolloutBackend):
     name = "warp"
 
@@ -83,7 +79,6 @@ class WarpBackend(RolloutBackend):
         self._wp_targets = wp.from_torch(self._targets)
         self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
         self._overflow = wp.to_torch(self.d.overflow)
-        self.overflow_worlds = 0  # worlds whose buffers overflowed, over the backend's lifetime
         self.graph = None
         self.graph_enabled = False
         if use_graph and self.wp_device.is_cuda:
@@ -147,8 +142,3 @@ class WarpBackend(RolloutBackend):
             qvel0=src["qvel"].clone(),
             overflow=overflow,
         )
-
-    def count_overflows(self, overflow: torch.Tensor) -> int:
-        n = int(overflow.sum())
-        self.overflow_worlds += n
-        return n
