@@ -1,7 +1,13 @@
 """Command line of scripts/run_warp.py (also installed as `rgb-warp`): experiments, table, JSON, plots."""
 from __future__ import annotations
 
-import argparse
+import os
+
+# Offscreen rendering (--video) without a display needs EGL; MuJoCo reads this when it is first imported.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+import argparse  # noqa: E402
 import json
 import sys
 import time
@@ -93,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output folder (default results/<date-time>)")
     p.add_argument("--json", type=Path, help="also write the metrics JSON here")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--video", action="store_true", help="MP4 per episode of the first seed (offscreen, meshes)")
+    p.add_argument("--viewer", action="store_true", help="replay each episode in MuJoCo's viewer (needs a display)")
     p.add_argument("--quick", action="store_true",
                    help=f"smoke run: {QUICK['duration']} s episodes, N={QUICK['num_samples']}")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
@@ -143,6 +151,30 @@ def run_one(setup, experiment, kind, args, seed):
         print(f"  note: this machine could not keep the world in real time (real-time factor "
               f"{traj.real_time_factor:.2f}); async figures are for a slowed-down world")
     return metrics, traj
+
+
+def show(setup, traj, video_path: Path, args) -> None:
+    """--video / --viewer for one episode; a missing GL, display or writer is reported, not fatal."""
+    if not (args.video or args.viewer):
+        return
+    from rgb_warp.render import RenderUnavailable, replay_in_viewer, write_video
+    from rgb_warp.robot import build_model
+
+    try:
+        world = build_model(setup.policy.meta.kp, setup.policy.meta.kd, visual=True)
+    except (AssetError, FileNotFoundError) as exc:
+        print(f"  skipping video/viewer: the meshes are not available ({exc})")
+        return
+    if args.video:
+        try:
+            print(f"  video: {write_video(world, traj, video_path)}")
+        except RenderUnavailable as exc:
+            print(f"  skipping video: {exc}")
+    if args.viewer:
+        try:
+            replay_in_viewer(world, traj)
+        except RenderUnavailable as exc:
+            print(f"  skipping viewer: {exc}")
 
 
 def summarise(runs: list[dict]) -> dict:
@@ -229,7 +261,9 @@ def main(argv=None) -> int:
             for seed in args.seed:
                 metrics, traj = run_one(setup, experiment, kind, args, seed)
                 runs.append(metrics)
-                first_traj.setdefault(kind, traj)
+                if seed == args.seed[0]:
+                    first_traj[kind] = traj
+                    show(setup, traj, out / f"{name}_{kind}.mp4", args)
                 print(f"[{name}] {kind} seed {seed}: lateral RMSE {metrics['lateral_rmse']:.4f} m, "
                       f"fell {metrics['fell']}, {metrics['wall_time_s']:.1f} s", flush=True)
             results["runs"].extend(runs)

@@ -23,6 +23,7 @@ class Trajectory:
     """Time series sampled at every physics step (before it)."""
 
     time: np.ndarray  # [S]
+    qpos: np.ndarray  # [S, nq] full state, for rendering and replay
     base_pos: np.ndarray  # [S, 3] world
     base_quat: np.ndarray  # [S, 4] wxyz
     base_lin_vel: np.ndarray  # [S, 3] world
@@ -70,7 +71,7 @@ def run_episode(
         data = perturbed_start(model, seed, joint_noise)
     controller.reset(data)
     steps = int(round(duration / model.opt.timestep))
-    rec = {k: [] for k in ("time", "pos", "quat", "vel", "q_des")}
+    rec = {k: [] for k in ("time", "qpos", "vel", "q_des")}
     fall_time = None
     wall_start = time.perf_counter()
     t_start = data.time
@@ -81,10 +82,12 @@ def run_episode(
         if close is not None:
             close()
     wall = time.perf_counter() - wall_start
+    qpos = np.array(rec["qpos"])
     return Trajectory(
         time=np.array(rec["time"]),
-        base_pos=np.array(rec["pos"]),
-        base_quat=np.array(rec["quat"]),
+        qpos=qpos,
+        base_pos=qpos[:, 0:3],
+        base_quat=qpos[:, 3:7],
         base_lin_vel=np.array(rec["vel"]),
         q_des=np.array(rec["q_des"]),
         fell=fall_time is not None,
@@ -102,8 +105,7 @@ def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start
                 time.sleep(lag)
         q_des = controller.act(data)
         rec["time"].append(data.time)
-        rec["pos"].append(data.qpos[0:3].copy())
-        rec["quat"].append(data.qpos[3:7].copy())
+        rec["qpos"].append(data.qpos.copy())
         rec["vel"].append(data.qvel[0:3].copy())
         rec["q_des"].append(np.array(q_des, dtype=float))
         data.ctrl[:] = q_des
