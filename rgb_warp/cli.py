@@ -20,7 +20,8 @@ from tqdm import tqdm
 
 from rgb_warp.assets import AssetError
 from rgb_warp.experiments import EXPERIMENTS, get_experiment
-from rgb_warp.factory import BACKENDS, load_setup, make_controller, planner_metrics, resolve_backend
+from rgb_warp.factory import (BACKENDS, load_setup, make_controller, planner_metrics, planner_options,
+                              resolve_backend)
 from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
@@ -94,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sigma", type=positive(float), default=0.2)
     p.add_argument("--temperature", "--lambda", dest="temperature", type=positive(float), default=0.01)
     p.add_argument("--joints", default="all", help="'all', 'legs' or comma-separated joint names")
+    p.add_argument("--planner-model", default="full", choices=["full", "lean"],
+                   help="lean: no frictionloss/tendon limits, 3 of 7 foot capsules, Newton 4 iterations")
+    p.add_argument("--planner-dt", type=positive(float), help="rollout timestep [s] (default: the world's 0.002)")
     p.add_argument("--replan-rate", type=positive(float), default=280.0, help="sync mode: plans per simulated s")
     p.add_argument("--no-warm-start", action="store_true", help="start every plan from the prior's target")
     p.add_argument("--out", type=Path, help="output folder (default results/<date-time>)")
@@ -237,7 +241,7 @@ def main(argv=None) -> int:
     except (ValueError, ImportError) as exc:
         parser.error(f"invalid option: {exc}")
     try:
-        setup = load_setup(args.policy)
+        setup = load_setup(args.policy, planner=planner_options(args.planner_model, args.planner_dt))
     except (PolicyFileError, AssetError) as exc:
         parser.error(str(exc))
     try:

@@ -14,7 +14,7 @@ from rgb_warp.costs import TaskCost
 from rgb_warp.experiments import Experiment
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
-from rgb_warp.robot import RobotInfo, build_model, robot_info
+from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
 
 BACKENDS = ("auto", "mujoco", "warp")
 MODES = ("sync", "async")
@@ -29,13 +29,23 @@ class Setup:
     info: RobotInfo
 
 
-def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu") -> Setup:
+def planner_options(kind: str = "full", timestep: float | None = None) -> PlannerModelOptions:
+    if kind == "full":
+        return PlannerModelOptions(timestep=timestep)
+    if kind == "lean":
+        return PlannerModelOptions.lean(timestep)
+    raise ValueError(f"unknown planner model {kind!r}; choose 'full' or 'lean'")
+
+
+def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu",
+               planner: PlannerModelOptions | None = None) -> Setup:
     assets = assets or ensure_assets()
     pol = Policy(policy_path(policy, assets), device=device)
     world = build_model(pol.meta.kp, pol.meta.kd, assets=assets)
     info = robot_info(world)
     pol.check_robot(info.joint_names)
-    planner_model = build_model(pol.meta.kp, pol.meta.kd, assets=assets)  # same physics, no visual geoms
+    # the planner's model: the world's physics without visual geoms, unless simplified on purpose
+    planner_model = build_planner_model(pol.meta.kp, pol.meta.kd, planner, assets=assets)
     return Setup(assets, pol, world, planner_model, info)
 
 

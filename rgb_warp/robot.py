@@ -95,6 +95,56 @@ def build_model(kp=None, kd=None, visual: bool = False, assets: Assets | None = 
     return load_spec(kp, kd, visual, assets).compile()
 
 
+@dataclass(frozen=True)
+class PlannerModelOptions:
+    """How the planner's model may differ from the world's (MPC practice; the world stays the full model)."""
+
+    timestep: float | None = None  # rollout dt; None keeps 0.002 s
+    frictionloss: bool = True  # joint dry friction (many constraint rows)
+    tendon_limits: bool = True  # the 8 ankle tendon limits
+    foot_capsules: tuple[int, ...] | None = None  # which of the 7 foot capsules per foot keep their floor pair
+    iterations: int | None = None  # Newton iterations
+    ls_iterations: int | None = None  # line-search iterations
+
+    @classmethod
+    def lean(cls, timestep: float | None = None) -> "PlannerModelOptions":
+        """DESIGN §3.4's lean model: no frictionloss, no tendon limits, 3 of 7 foot capsules, Newton 4 it."""
+        return cls(timestep=timestep, frictionloss=False, tendon_limits=False, foot_capsules=(2, 4, 6),
+                   iterations=4, ls_iterations=10)
+
+
+def apply_planner_options(spec: mujoco.MjSpec, options: PlannerModelOptions) -> None:
+    if options.timestep is not None:
+        spec.option.timestep = options.timestep
+    if not options.frictionloss:
+        for joint in spec.joints:
+            joint.frictionloss = 0.0
+    if not options.tendon_limits:
+        for tendon in spec.tendons:
+            tendon.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    if options.foot_capsules is not None:
+        keep = {f"{side}_foot{i}_collision" for side in ("left", "right") for i in options.foot_capsules}
+        for pair in list(spec.pairs):
+            if "foot" in pair.geomname1 and pair.geomname1 not in keep:
+                spec.delete(pair)
+        for geom in list(spec.geoms):
+            if "_foot" in geom.name and geom.name not in keep:
+                spec.delete(geom)
+    if options.iterations is not None:
+        spec.option.iterations = options.iterations
+    if options.ls_iterations is not None:
+        spec.option.ls_iterations = options.ls_iterations
+
+
+def build_planner_model(kp, kd, options: PlannerModelOptions | None = None,
+                        assets: Assets | None = None) -> mujoco.MjModel:
+    """The planner's model: no visual geoms, plus the given simplifications (none by default)."""
+    spec = load_spec(kp, kd, visual=False, assets=assets)
+    if options is not None:
+        apply_planner_options(spec, options)
+    return spec.compile()
+
+
 def _effort_limit(model: mujoco.MjModel, actuator: int) -> float:
     """Tightest torque bound on an actuator: its force range (PD) or ctrl range (torque motor), and the joint's."""
     joint = model.actuator_trnid[actuator, 0]

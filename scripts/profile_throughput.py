@@ -11,7 +11,7 @@ from pathlib import Path
 
 import torch
 
-from rgb_warp.factory import load_setup
+from rgb_warp.factory import load_setup, planner_options
 from rgb_warp.profiling import environment, profile_one, rollout_overhead
 
 
@@ -23,12 +23,14 @@ def main(argv=None) -> int:
     p.add_argument("--plans", type=int, default=100)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--quick", action="store_true", help="N 16 and 32, 5 plans: a smoke run")
+    p.add_argument("--planner-model", default="full", choices=["full", "lean"])
+    p.add_argument("--planner-dt", type=float, help="rollout timestep [s] (default 0.002)")
     p.add_argument("--overhead", action="store_true", help="also time mujoco.rollout against raw mj_step calls")
     p.add_argument("--json", type=Path, default=Path("results/throughput.json"))
     args = p.parse_args(argv)
     if args.quick:
         args.samples, args.plans, args.warmup = [16, 32], 5, 1
-    setup = load_setup()
+    setup = load_setup(planner=planner_options(args.planner_model, args.planner_dt))
     env = environment()
     print("environment:", env)
     rows = []

@@ -50,3 +50,15 @@ def test_episode_with_pd_actuators_matches_explicit_pd(model, policy, info, asse
         mujoco.mj_step(motors, d_tq)
     assert d_pd.qpos[0] > 0.1  # it walked
     np.testing.assert_allclose(d_pd.qpos, d_tq.qpos, atol=1e-6)
+
+
+def test_lean_planner_model(policy, assets, model):
+    from rgb_warp.robot import PlannerModelOptions, build_planner_model
+
+    lean = build_planner_model(policy.meta.kp, policy.meta.kd, PlannerModelOptions.lean(0.004), assets=assets)
+    assert lean.opt.timestep == 0.004 and lean.opt.iterations == 4
+    assert lean.npair == 6 and lean.dof_frictionloss.max() == 0 and lean.tendon_limited.sum() == 0
+    assert lean.nv == model.nv and lean.nu == model.nu
+    np.testing.assert_allclose(lean.body_mass, model.body_mass)  # the robot is the same, only contacts thinned
+    same = build_planner_model(policy.meta.kp, policy.meta.kd, assets=assets)
+    assert same.npair == model.npair and same.opt.timestep == model.opt.timestep
