@@ -82,7 +82,7 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
         "plan_over_physics": plan["median_ms"] / physics["median_ms"],
         "planner_share": max(0.0, 1.0 - physics["median_ms"] / plan["median_ms"]),
         "steps_per_s": steps / (plan["median_ms"] / 1e3),
-        "cuda_graph": bool(getattr(backend, "graph_enabled", False)),
+        "graph": bool(getattr(backend, "graph_enabled", False)),  # CUDA graph on a GPU, Warp CPU graph on the CPU
         "device": device_name(device),
     }
 

@@ -46,13 +46,13 @@ def main(argv=None) -> int:
             print(f"{row['backend']:>7} N={n:>5}  plan {row['plan']['median_ms']:8.2f} ms (mean {row['plan']['mean_ms']:.2f},"
                   f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
                   f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
-                  f"  graph={row['cuda_graph']}  [{row['device']}]", flush=True)
-    print("\n| backend | N | plan median [ms] | mean | p95 | bare physics [ms] | plan/physics | M steps/s | CUDA graph |")
+                  f"  graph={row['graph']}  [{row['device']}]", flush=True)
+    print("\n| backend | N | plan median [ms] | mean | p95 | bare physics [ms] | plan/physics | M steps/s | graph |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['backend']} | {r['num_samples']} | {r['plan']['median_ms']:.2f} | {r['plan']['mean_ms']:.2f} |"
               f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} | {r['plan_over_physics']:.2f} |"
-              f" {r['steps_per_s']/1e6:.3f} | {r['cuda_graph']} |")
+              f" {r['steps_per_s']/1e6:.3f} | {r['graph']} |")
     result = {"environment": env, "rows": rows}
     if args.overhead:
         result["rollout_overhead"] = rollout_overhead(setup)
