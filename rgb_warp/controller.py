@@ -73,6 +73,8 @@ class RLGuidedMPPI:
     def reset(self, data: mujoco.MjData) -> None:
         self.rl.reset(data)
         self.start = torch.as_tensor(data.qpos.copy(), dtype=torch.float32, device=self.planner.device)
+        # one callable per episode: a planner that graph-captured its iteration reuses it
+        self._cost_fn = lambda rollout: self.cost(rollout, self.start, **self.cost_extras)
         self.plan = None
         self.prior_dirty = True
         self.next_plan_time = float(data.time)
@@ -90,9 +92,8 @@ class RLGuidedMPPI:
 
     def replan(self, state: SimState, prior_updated: bool) -> Plan:
         mean = self._mean_knots(state.time, prior_updated)
-        cost = lambda rollout: self.cost(rollout, self.start, **self.cost_extras)
         start = time.perf_counter()
-        plan = self.planner.plan(state, mean, cost)
+        plan = self.planner.plan(state, mean, self._cost_fn)
         self.plan_latencies.append(time.perf_counter() - start)
         self.plan_times.append(state.time)
         return plan

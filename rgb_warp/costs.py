@@ -67,10 +67,10 @@ def prior_distance(rollout: Rollout, start: torch.Tensor, prior_targets: torch.T
 
 @register("torque_limit")
 def torque_limit(rollout: Rollout, start: torch.Tensor, kp=None, kd=None, limit=None, margin: float = 0.9):
-    """Squared excess of the PD torque over margin x effort limit, summed over joints."""
+    """Squared excess of the PD torque over margin x effort limit, summed over joints.
+    kp, kd, limit: [J] tensors on the rollout's device (the factory passes the policy's gains)."""
     q_prev = torch.cat([rollout.qpos0[None, None, 7:].expand(rollout.qpos.shape[0], 1, -1), rollout.qpos[:, :-1, 7:]], 1)
     v_prev = torch.cat([rollout.qvel0[None, None, 6:].expand(rollout.qvel.shape[0], 1, -1), rollout.qvel[:, :-1, 6:]], 1)
-    kp, kd, limit = (torch.as_tensor(x, dtype=q_prev.dtype, device=q_prev.device) for x in (kp, kd, limit))
     tau = kp * (rollout.targets - q_prev) - kd * v_prev
     return (torch.relu(tau.abs() - margin * limit) ** 2).sum(-1)
 

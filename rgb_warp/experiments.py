@@ -14,10 +14,18 @@ class PiecewiseLinear:
     times: tuple[float, ...]
     values: tuple[float, ...]
 
+    def _knots_on(self, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        # cached per device/dtype: no host->device copy per call (and none inside a captured CUDA graph)
+        cache = self.__dict__.setdefault("_cache", {})
+        key = (like.device, like.dtype)
+        if key not in cache:
+            cache[key] = (torch.tensor(self.times, dtype=like.dtype, device=like.device),
+                          torch.tensor(self.values, dtype=like.dtype, device=like.device))
+        return cache[key]
+
     def __call__(self, t):
         if isinstance(t, torch.Tensor):  # on the planner's device, no host round trip
-            xp = torch.tensor(self.times, dtype=t.dtype, device=t.device)
-            fp = torch.tensor(self.values, dtype=t.dtype, device=t.device)
+            xp, fp = self._knots_on(t)
             tc = t.clamp(xp[0], xp[-1])
             i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(self.times) - 2)
             u = (tc - xp[i]) / (xp[i + 1] - xp[i])

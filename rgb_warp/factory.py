@@ -86,10 +86,11 @@ def make_controller(
     config = config or MPPIConfig()
     rollout_backend = make_backend(backend, setup.planner_model, config)
     planner = KnotMPPI(config, rollout_backend, setup.info.joint_names, torch.tensor(setup.info.joint_range))
+    on_device = lambda x: torch.as_tensor(x, dtype=torch.float32, device=rollout_backend.device)
     extras = {
-        "kp": setup.policy.meta.kp,
-        "kd": setup.policy.meta.kd,
-        "limit": setup.info.effort_limit,
+        "kp": on_device(setup.policy.meta.kp),
+        "kd": on_device(setup.policy.meta.kd),
+        "limit": on_device(setup.info.effort_limit),
     }
     if mode not in MODES:
         raise ValueError(f"unknown loop mode {mode!r}; choose from {MODES}")
@@ -136,4 +137,5 @@ def planner_metrics(controller) -> dict:
         "all_diverged_events": stats.all_diverged_events,
         "overflowed_rollouts": stats.overflowed_rollouts,
         "backend": controller.planner.backend.name,
+        "graph_mode": controller.planner.graph_mode,
     }

@@ -127,6 +127,7 @@ class KnotMPPI:
         backend: RolloutBackend,
         joint_names: Sequence[str],
         joint_range: torch.Tensor,  # [J, 2]
+        capture_plan: bool = True,
     ):
         self.config = config
         self.backend = backend
@@ -152,6 +153,10 @@ class KnotMPPI:
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
         self.stats = PlannerStats()
+        # what is graph-replayed: "plan" (the whole iteration), "horizon" (the backend's physics) or "none"
+        self._graph_wanted = capture_plan and getattr(backend, "capturable", False)
+        self._graph = self._graph_cost = None
+        self.graph_mode = "horizon" if getattr(backend, "graph_enabled", False) else "none"
 
     def sample(self, mean_knots: torch.Tensor) -> torch.Tensor:
         """Knot noise eps [N, H, J]; sample 0 is the un-perturbed mean; knots clipped to joint limits."""
@@ -171,15 +176,38 @@ class KnotMPPI:
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
         the update is skipped (the prior's knots are returned) and counted. One host sync, at the end.
+        With a capturable backend (MuJoCo Warp on CUDA) the whole iteration — noise, spline, rollout, cost,
+        weights, update — is one CUDA graph, captured on the first plan with a given ``cost`` callable.
         """
         base = mean_knots.to(self.device, torch.float32)
+        if self._graph_wanted and cost is not self._graph_cost:
+            self._capture(state, base, cost)
+        if self._graph is not None:
+            self.backend.load_state(state)
+            self._graph_in.copy_(base)
+            self._graph.replay()
+            mean, costs, stats = (x.clone() for x in self._graph_out)
+        else:
+            mean, costs, stats = self._iterate(base, lambda targets: self.backend.rollout(state, targets), cost)
+        ess, diverged, overflowed, ok = stats.tolist()
+        all_diverged = ok == 0.0
+        self.stats.plans += 1
+        self.stats.diverged_rollouts += int(diverged)
+        self.stats.overflowed_rollouts += int(overflowed)
+        self.stats.all_diverged_events += int(all_diverged)
+        self.stats.ess.append(ess)
+        return Plan(state.time, mean, self.knot_times, self.config.interpolation, base, costs, ess, int(diverged),
+                    all_diverged)
+
+    def _iterate(self, base: torch.Tensor, rollout_fn, cost):
+        """All MPPI iterations of one plan, on the device: (refined knots, last costs, stats [4])."""
         mean = base
-        diverged = torch.zeros((), dtype=torch.long, device=self.device)
-        overflowed = torch.zeros((), dtype=torch.long, device=self.device)
+        diverged = torch.zeros((), device=self.device)
+        overflowed = torch.zeros((), device=self.device)
         any_finite = torch.ones((), dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
             eps = self.sample(mean)
-            rollout = self.backend.rollout(state, spline.interpolate(mean + eps, self.W))
+            rollout = rollout_fn(spline.interpolate(mean + eps, self.W))
             costs = cost(rollout)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
@@ -190,13 +218,36 @@ class KnotMPPI:
             any_finite = any_finite & (~bad).any()
             mean = torch.where(any_finite, mean + torch.einsum("n,nhj->hj", weights, eps), base)
         ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
-        ess, diverged, overflowed, ok = torch.stack([ess, diverged.float(), overflowed.float(),
-                                                     any_finite.float()]).tolist()
-        all_diverged = ok == 0.0
-        self.stats.plans += 1
-        self.stats.diverged_rollouts += int(diverged)
-        self.stats.overflowed_rollouts += int(overflowed)
-        self.stats.all_diverged_events += int(all_diverged)
-        self.stats.ess.append(ess)
-        return Plan(state.time, mean, self.knot_times, self.config.interpolation, base, costs, ess, int(diverged),
-                    all_diverged)
+        return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float()])
+
+    def _capture(self, state: SimState, base: torch.Tensor, cost) -> None:
+        """Capture one whole planning iteration as a CUDA graph (torch and Warp on one stream)."""
+        import warp as wp
+
+        backend = self.backend
+        self._graph, self._graph_cost = None, cost
+        try:
+            backend.load_state(state)
+            self._graph_in = base.clone()
+            run = lambda targets: backend.run_loaded(targets, replay=False)
+            stream = torch.cuda.Stream(device=self.device)
+            stream.wait_stream(torch.cuda.current_stream(self.device))
+            with torch.cuda.stream(stream):  # warm-up: lazy inits must not happen during capture
+                for _ in range(2):
+                    self._iterate(self._graph_in, lambda t: backend.run_loaded(t), cost)
+            torch.cuda.current_stream(self.device).wait_stream(stream)
+            graph = torch.cuda.CUDAGraph()
+            graph.register_generator_state(self.generator)
+            with wp.ScopedStream(wp.stream_from_torch(stream)), torch.cuda.graph(graph, stream=stream):
+                wp.capture_begin(device=backend.wp_device, force_module_load=False, external=True)
+                try:
+                    self._graph_out = self._iterate(self._graph_in, run, cost)
+                finally:
+                    wp.capture_end(device=backend.wp_device)
+            self._graph = graph
+            self.graph_mode = "plan"
+        except Exception as exc:  # say so loudly; the backend's horizon graph still serves
+            self._graph, self._graph_wanted = None, False
+            self.graph_mode = "horizon" if getattr(backend, "graph_enabled", False) else "none"
+            print(f"WARNING: capturing the planning iteration as one CUDA graph failed ({exc!r}); "
+                  f"planning with graph mode '{self.graph_mode}'")

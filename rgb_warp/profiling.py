@@ -43,11 +43,12 @@ def _stats(samples_s: list[float]) -> dict:
 
 
 def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, warmup: int,
-                config: MPPIConfig | None = None) -> dict:
+                config: MPPIConfig | None = None, capture_plan: bool = True) -> dict:
     base = config or MPPIConfig()
     config = MPPIConfig(**{**base.__dict__, "num_samples": num_samples})
     backend = make_backend(backend_name, setup.planner_model, config)
-    planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range))
+    planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
+                       capture_plan=capture_plan)
     state = walking_state(setup)
     cost_spec = TaskCost.from_spec(get_experiment("straight_walk").costs)
     start = torch.as_tensor(state.qpos, dtype=torch.float32, device=backend.device)
@@ -82,7 +83,7 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
         "plan_over_physics": plan["median_ms"] / physics["median_ms"],
         "planner_share": max(0.0, 1.0 - physics["median_ms"] / plan["median_ms"]),
         "steps_per_s": steps / (plan["median_ms"] / 1e3),
-        "graph": bool(getattr(backend, "graph_enabled", False)),  # CUDA graph on a GPU, Warp CPU graph on the CPU
+        "graph": planner.graph_mode,  # "plan": whole iteration; "horizon": physics only (Warp CPU or CUDA graph)
         "device": device_name(device),
     }
 

@@ -41,12 +41,13 @@ def main(argv=None) -> int:
             if backend == "warp" and not torch.cuda.is_available() and n > 64:
                 print(f"skipping warp N={n}: Warp's CPU device is for correctness, not speed")
                 continue
-            row = profile_one(setup, backend, n, args.plans, args.warmup)
-            rows.append(row)
-            print(f"{row['backend']:>7} N={n:>5}  plan {row['plan']['median_ms']:8.2f} ms (mean {row['plan']['mean_ms']:.2f},"
-                  f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
-                  f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
-                  f"  graph={row['graph']}  [{row['device']}]", flush=True)
+            for capture in ([True, False] if backend == "warp" and torch.cuda.is_available() else [True]):
+                row = profile_one(setup, backend, n, args.plans, args.warmup, capture_plan=capture)
+                rows.append(row)
+                print(f"{row['backend']:>7} N={n:>5}  plan {row['plan']['median_ms']:8.2f} ms (mean {row['plan']['mean_ms']:.2f},"
+                      f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
+                      f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
+                      f"  graph={row['graph']}  [{row['device']}]", flush=True)
     print("\n| backend | N | plan median [ms] | mean | p95 | bare physics [ms] | plan/physics | M steps/s | graph |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:

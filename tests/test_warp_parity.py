@@ -116,3 +116,23 @@ def test_overflow_is_detected(model, start_states, info):
     r = tiny.rollout(state, torch.tensor(info.q_default, dtype=torch.float32).expand(N, 2, 29).contiguous())
     assert r.overflow.all()
     assert r.diverged().all()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="whole-plan CUDA graphs need a GPU")
+def test_graphed_plan_matches_eager_plan(model, start_states, info):
+    """The captured planning iteration (noise, spline, rollout, cost, update) gives the eager result."""
+    state = start_states["walking_600"]
+    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    start = torch.zeros(36, device="cuda")
+    cost_fn = lambda r: cost(r, start)
+    mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
+    plans = []
+    for capture in (True, False):
+        backend = warp_backend.WarpBackend(model, 64, T, device="cuda")
+        planner = KnotMPPI(MPPIConfig(num_samples=64, seed=3), backend, info.joint_names,
+                           torch.tensor(info.joint_range), capture_plan=capture)
+        plans.append([planner.plan(state, mean, cost_fn).knots.cpu() for _ in range(3)])
+        assert planner.graph_mode == ("plan" if capture else "horizon")
+    for graphed, eager in zip(*plans):
+        torch.testing.assert_close(graphed, eager, atol=1e-4, rtol=0)

@@ -80,6 +80,7 @@ class WarpBackend(RolloutBackend):
         self._wp_targets = wp.from_torch(self._targets)
         self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
         self._overflow = wp.to_torch(self.d.overflow)
+        self._time_offsets = self.timestep * torch.arange(1, T + 1, dtype=torch.float32, device=self.device)
         self.graph = None
         self.graph_enabled = False
         if use_graph:
@@ -112,8 +113,13 @@ class WarpBackend(RolloutBackend):
             print(f"WARNING: graph capture failed on {self.wp_device} ({exc}); the Warp backend runs eagerly (slower)")
             self.graph, self.graph_enabled = None, False
 
-    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
-        self._check_targets(targets)
+    @property
+    def capturable(self) -> bool:
+        """Whether a caller may capture this backend's kernels in its own CUDA graph (see KnotMPPI)."""
+        return self.wp_device.is_cuda
+
+    def load_state(self, state: SimState) -> None:
+        """Copy the plan's start state to the device (the only host->device transfer of a plan)."""
         state.validate()
         src = self._state_src
         src["qpos"].copy_(torch.from_numpy(state.qpos))
@@ -121,28 +127,37 @@ class WarpBackend(RolloutBackend):
         src["act"].copy_(torch.from_numpy(state.act))
         src["warmstart"].copy_(torch.from_numpy(state.qacc_warmstart))
         src["time"].fill_(state.time)
+
+    def run_loaded(self, targets: torch.Tensor, replay: bool = True) -> Rollout:
+        """Roll out from the loaded state; device-only, so it can itself be captured (replay=False).
+
+        The returned tensors are views of the backend's buffers, valid until the next rollout."""
         self._targets.copy_(targets)
         if self.device.type == "cuda":
-            stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
-            with wp.ScopedStream(stream):
-                if self.graph is not None:
-                    wp.capture_launch(self.graph)
-                else:
-                    self._launch_horizon()
+            with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
+                self._launch(replay)
         else:
             with wp.ScopedDevice(self.wp_device):
-                if self.graph is not None:
-                    wp.capture_launch(self.graph)
-                else:
-                    self._launch_horizon()
-        overflow = (self._overflow & BUFFER_OVERFLOWS) != 0
-        times = torch.arange(1, self.horizon_steps + 1, device=self.device, dtype=torch.float64)
+                self._launch(replay)
+        src = self._state_src
         return Rollout(
-            qpos=self._qpos.clone(),
-            qvel=self._qvel.clone(),
+            qpos=self._qpos,
+            qvel=self._qvel,
             targets=targets,
-            time=(state.time + self.timestep * times).float(),
-            qpos0=src["qpos"].clone(),
-            qvel0=src["qvel"].clone(),
-            overflow=overflow,
+            time=src["time"] + self._time_offsets,
+            qpos0=src["qpos"],
+            qvel0=src["qvel"],
+            overflow=(self._overflow & BUFFER_OVERFLOWS) != 0,
         )
+
+    def _launch(self, replay: bool) -> None:
+        if replay and self.graph is not None:
+            wp.capture_launch(self.graph)
+        else:
+            self._launch_horizon()
+
+    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
+        self._check_targets(targets)
+        self.load_state(state)
+        r = self.run_loaded(targets)
+        return Rollout(r.qpos.clone(), r.qvel.clone(), targets, r.time, r.qpos0.clone(), r.qvel0.clone(), r.overflow)
