@@ -8,7 +8,6 @@ import mujoco
 import numpy as np
 import torch
 
-from rgb_warp import spline
 from rgb_warp.backends.base import SimState
 from rgb_warp.costs import TaskCost
 from rgb_warp.mppi import KnotMPPI, Plan
@@ -81,19 +80,19 @@ class RLGuidedMPPI:
         self.plan_times.clear()
         self.plan_latencies.clear()
 
-    def _mean_knots(self, t: float, prior_updated: bool) -> torch.Tensor:
-        H = self.planner.config.num_knots
+    def _mean_knots(self, t: float, prior_knots: torch.Tensor, prior_updated: bool) -> torch.Tensor:
+        """Host-side mean of the next plan: the prior's knots, or the previous plan shifted to start at t."""
         if self.plan is None or prior_updated or not self.warm_start:
-            q_rl = torch.as_tensor(self.rl.q_des, dtype=torch.float32, device=self.planner.device)
-            return q_rl.expand(H, -1).clone()
-        times = (t - self.plan.t0) + self.plan.knot_times
-        W = spline.interpolation_matrix(self.plan.knot_times, times, self.plan.kind).float()
-        return spline.interpolate(self.plan.knots, W)
+            return prior_knots
+        return self.plan.knots_at(t + self.plan.knot_times.cpu()).float()
 
     def replan(self, state: SimState, prior_updated: bool) -> Plan:
-        mean = self._mean_knots(state.time, prior_updated)
+        H = self.planner.config.num_knots
+        prior_knots = torch.as_tensor(self.rl.q_des, dtype=torch.float32).expand(H, -1)
+        mean = self._mean_knots(state.time, prior_knots, prior_updated)
         start = time.perf_counter()
         plan = self.planner.plan(state, mean, self._cost_fn)
+        plan.base = prior_knots  # corrections are relative to the prior, across a warm-start chain
         self.plan_latencies.append(time.perf_counter() - start)
         self.plan_times.append(state.time)
         return plan

@@ -83,7 +83,7 @@ class Plan:
     knots: torch.Tensor  # [H, J]
     knot_times: torch.Tensor  # [H] relative to t0
     kind: str
-    base: torch.Tensor | None = None  # [H, J] the mean knots the plan refined (the prior's, or a warm start)
+    base: torch.Tensor | None = None  # [H, J] the prior's knots this plan (and its warm-start chain) refines
     costs: torch.Tensor | None = None  # [N] of the last iteration
     ess: float = float("nan")
     num_diverged: int = 0
@@ -93,20 +93,22 @@ class Plan:
     def target_at(self, t: float) -> torch.Tensor:
         """The plan evaluated at absolute time t (held constant past its last knot), on the host:
         the world's PD loop asks every physics step, and the knots come off the device once per plan."""
-        return self._host_eval(t, 0)
+        return self.knots_at(torch.tensor([t]))[0]
 
     def correction_at(self, t: float) -> torch.Tensor:
         """What the plan adds to its base (refined minus base) at absolute time t, on the host."""
-        return self._host_eval(t, 0) - self._host_eval(t, 1)
+        times = torch.tensor([t])
+        return self.knots_at(times)[0] - self.knots_at(times, base=True)[0]
 
-    def _host_eval(self, t: float, which: int) -> torch.Tensor:
+    def knots_at(self, times: torch.Tensor, base: bool = False) -> torch.Tensor:
+        """The refined (or base) plan at absolute times [K] -> [K, J], on the host."""
         if self._host is None:
-            base = self.knots if self.base is None else self.base
-            self._host = (self.knots.detach().cpu(), base.detach().cpu(), self.knot_times.detach().cpu())
+            ref = self.knots if self.base is None else self.base
+            self._host = (self.knots.detach().cpu(), ref.detach().cpu(), self.knot_times.detach().cpu())
         knot_times = self._host[2]
-        query = torch.tensor([t - self.t0], dtype=knot_times.dtype)
-        W = spline.interpolation_matrix(knot_times, query, self.kind).to(self._host[which].dtype)
-        return spline.interpolate(self._host[which], W)[0]
+        query = times.to(knot_times.dtype) - self.t0
+        W = spline.interpolation_matrix(knot_times, query, self.kind).to(self._host[0].dtype)
+        return spline.interpolate(self._host[1 if base else 0], W)
 
 
 @dataclass
@@ -237,7 +239,7 @@ class KnotMPPI:
                     self._iterate(self._graph_in, lambda t: backend.run_loaded(t), cost)
             torch.cuda.current_stream(self.device).wait_stream(stream)
             graph = torch.cuda.CUDAGraph()
-            graph.register_generator_state(self.generator)
+            graph.register_generator_state(self.generator)  # our seeded generator advances on each replay
             with wp.ScopedStream(wp.stream_from_torch(stream)), torch.cuda.graph(graph, stream=stream):
                 wp.capture_begin(device=backend.wp_device, force_module_load=False, external=True)
                 try:
