@@ -19,7 +19,7 @@ import torch
 from tqdm import tqdm
 
 from rgb_warp.assets import AssetError
-from rgb_warp.experiments import EXPERIMENTS, get_experiment
+from rgb_warp.experiments import EXPERIMENTS, PAPER_EXPERIMENTS, get_experiment
 from rgb_warp.factory import (BACKENDS, load_setup, make_controller, planner_metrics, planner_options,
                               resolve_backend)
 from rgb_warp.loop import run_episode
@@ -75,7 +75,8 @@ def positive(kind):
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description="RL-guided whole-body MPPI (RGB) on the Unitree G1.")
-    p.add_argument("--experiment", default="all", choices=sorted(EXPERIMENTS) + ["all"])
+    p.add_argument("--experiment", default="all", choices=sorted(EXPERIMENTS) + ["all"],
+                   help="all: the paper's two (straight_walk, squat)")
     p.add_argument("--controller", default="both", choices=["rl", "rgb", "both"])
     p.add_argument("--compare", action="store_true", help="same as --controller both")
     p.add_argument("--backend", default="auto", choices=BACKENDS, help="auto: warp on a CUDA GPU, else mujoco")
@@ -249,7 +250,7 @@ def main(argv=None) -> int:
         config.joint_indices(setup.info.joint_names)
     except ValueError as exc:
         parser.error(f"invalid planner option: {exc}")
-    experiments = sorted(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    experiments = list(PAPER_EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     controllers = ["rl", "rgb"] if (args.compare or args.controller == "both") else [args.controller]
     out = args.out or Path("results") / datetime.now().strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)

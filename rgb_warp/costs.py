@@ -57,6 +57,16 @@ def base_height(rollout: Rollout, start: torch.Tensor, reference=None) -> torch.
     return (rollout.qpos[..., 2] - z_des) ** 2
 
 
+@register("velocity_tracking")
+def velocity_tracking(rollout: Rollout, start: torch.Tensor, command=(0.0, 0.0, 0.0)) -> torch.Tensor:
+    """||v_xy (heading frame) - (vx, vy)_cmd||^2: the command the prior was given, tracked by the planner."""
+    yaw = base_yaw(rollout.qpos)
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    vx, vy = rollout.qvel[..., 0], rollout.qvel[..., 1]
+    forward, lateral = c * vx + s * vy, -s * vx + c * vy
+    return (forward - command[0]) ** 2 + (lateral - command[1]) ** 2
+
+
 @register("prior_distance")
 def prior_distance(rollout: Rollout, start: torch.Tensor, prior_targets: torch.Tensor | None = None) -> torch.Tensor:
     """||u - u_prior||^2: keeps samples near the RL prior's targets (needs the planner to pass prior_targets)."""

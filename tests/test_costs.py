@@ -69,3 +69,12 @@ def test_empty_and_invalid_terms():
         TaskCost.from_spec({"foot_clearance": 1.0})
     with pytest.raises(ValueError, match="weight must be"):
         CostTerm("heading", -1.0)
+
+
+def test_velocity_tracking_in_heading_frame():
+    r = _rollout(N=1, T=1)
+    r.qpos[0, 0, 3:7] = _yaw_quat(math.pi / 2)  # facing +y
+    r.qvel[0, 0, 0:2] = torch.tensor([0.1, 0.8])  # world velocity: mostly forward for this heading
+    per_step = COST_TERMS["velocity_tracking"](r, r.qpos0, command=(1.0, 0.0, 0.0))
+    # heading frame: forward 0.8, lateral -0.1
+    assert per_step.item() == pytest.approx((0.8 - 1.0) ** 2 + 0.1**2, rel=1e-5)
