@@ -62,7 +62,7 @@ EXPERIMENTS = {
         command=(1.0, 0.0, 0.0),
         duration=11.265,
         costs={"lateral_position": 25.0, "heading": 25.0,
-               "velocity_tracking": {"weight": 1.0, "command": (1.0, 0.0, 0.0)}},
+               "velocity_tracking": {"weight": 0.1, "command": (1.0, 0.0, 0.0)}},
     ),
     "squat": Experiment(
         name="squat",
