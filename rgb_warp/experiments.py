@@ -56,14 +56,6 @@ EXPERIMENTS = {
         # the paper's straight-walk objective: 25 (y - y_start)^2 + 25 wrap(yaw - 0)^2
         costs={"lateral_position": 25.0, "heading": 25.0},
     ),
-    # beyond the paper: the straight walk plus tracking of the commanded velocity (which the prior undershoots)
-    "straight_walk_vel": Experiment(
-        name="straight_walk_vel",
-        command=(1.0, 0.0, 0.0),
-        duration=11.265,
-        costs={"lateral_position": 25.0, "heading": 25.0,
-               "velocity_tracking": {"weight": 0.1, "command": (1.0, 0.0, 0.0)}},
-    ),
     "squat": Experiment(
         name="squat",
         command=(0.0, 0.0, 0.0),
