@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--interpolation", default="cubic", choices=["zero", "linear", "cubic"])
     p.add_argument("--sigma", type=positive(float), default=0.2)
     p.add_argument("--temperature", "--lambda", dest="temperature", type=positive(float), default=0.01)
+    p.add_argument("--temperature-mode", default="absolute", choices=["absolute", "spread"],
+                   help="spread: lambda is multiplied by the std of each plan's sample costs")
     p.add_argument("--joints", default="all", help="'all', 'legs' or comma-separated joint names")
     p.add_argument("--planner-model", default="full", choices=["full", "lean"],
                    help="lean: no frictionloss/tendon limits, 3 of 7 foot capsules, Newton 4 iterations")
@@ -122,6 +124,7 @@ def mppi_config(args, seed: int) -> MPPIConfig:
         interpolation=args.interpolation,
         sigma=args.sigma,
         temperature=args.temperature,
+        temperature_mode=args.temperature_mode,
         joints=joints,
         seed=seed,
     )

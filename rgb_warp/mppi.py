@@ -21,6 +21,9 @@ class MPPIConfig:
     interpolation: str = "cubic"
     sigma: float | Sequence[float] = 0.2  # rad, scalar or per sampled joint
     temperature: float = 0.01  # lambda
+    # "absolute": lambda as given (the paper); "spread": lambda x std of the finite costs of each plan,
+    # which keeps the weighting's sharpness independent of the cost scale of a task
+    temperature_mode: str = "absolute"
     iterations: int = 1  # MPPI updates per plan
     joints: str | Sequence[str] = "all"  # "all", "legs" or a list of joint names
     seed: int = 0
@@ -39,6 +42,8 @@ class MPPIConfig:
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
+        if self.temperature_mode not in ("absolute", "spread"):
+            raise ValueError(f"temperature_mode must be 'absolute' or 'spread', got {self.temperature_mode!r}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
 
@@ -59,12 +64,18 @@ class MPPIConfig:
         return [list(joint_names).index(j) for j in self.joints]
 
 
-def importance_weights(costs: torch.Tensor, temperature: float) -> torch.Tensor:
+def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "absolute") -> torch.Tensor:
     """softmax(-(S - S_min)/lambda) computed stably and without host syncs.
 
     Non-finite costs get zero weight; if every cost is non-finite, all weights are zero.
+    mode "spread": lambda is scaled by the standard deviation of the finite costs.
     """
     finite = torch.isfinite(costs)
+    if mode == "spread":
+        n = finite.sum().clamp_min(1)
+        mean = torch.where(finite, costs, 0.0).sum() / n
+        std = torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n)
+        temperature = temperature * std.clamp_min(1e-12)
     s_min = torch.where(finite, costs, torch.inf).amin()
     logits = torch.where(finite, -(costs - s_min) / temperature, -torch.inf)
     return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
@@ -216,7 +227,7 @@ class KnotMPPI:
             diverged = diverged + bad.sum()
             if rollout.overflow is not None:
                 overflowed = overflowed + rollout.overflow.sum()
-            weights = importance_weights(costs, self.config.temperature)
+            weights = importance_weights(costs, self.config.temperature, self.config.temperature_mode)
             any_finite = any_finite & (~bad).any()
             mean = torch.where(any_finite, mean + torch.einsum("n,nhj->hj", weights, eps), base)
         ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite

@@ -125,3 +125,13 @@ def test_plan_is_time_stamped():
     plan.t0 = 1.0
     torch.testing.assert_close(plan.target_at(1.01), torch.tensor([0.5, 1.0, 1.5]))
     torch.testing.assert_close(plan.target_at(5.0), torch.tensor([1.0, 2.0, 3.0]))  # held past the horizon
+
+
+def test_spread_temperature_is_scale_free():
+    costs = torch.tensor([0.0, 1.0, 2.0, 4.0])
+    w = importance_weights(costs, 0.5, mode="spread")
+    torch.testing.assert_close(w, importance_weights(1000.0 * costs + 7.0, 0.5, mode="spread"))
+    expected = importance_weights(costs, 0.5 * float(costs.std(unbiased=False)))
+    torch.testing.assert_close(w, expected)
+    with pytest.raises(ValueError, match="temperature_mode"):
+        MPPIConfig(temperature_mode="auto")
