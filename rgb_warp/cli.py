@@ -57,6 +57,7 @@ TABLE_ROWS = [
     ("update_rate_hz_median", "update rate median [Hz]", "{:.0f}"),
     ("update_rate_hz_p5", "update rate p5 [Hz]", "{:.0f}"),
     ("staleness_ms_mean", "plan staleness mean [ms]", "{:.1f}"),
+    ("stale_fraction", "steps on prior (plan too old)", "{:.2f}"),
     ("real_time_factor", "real-time factor", "{:.2f}"),
     ("wall_time_s", "wall time [s]", "{:.1f}"),
 ]

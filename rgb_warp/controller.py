@@ -114,7 +114,9 @@ class RLGuidedMPPI:
 class AsyncRLGuidedMPPI(RLGuidedMPPI):
     """RGB as in the paper's implementation: the planner runs in its own thread, always from the latest
     world state; each finished plan is applied at once, evaluated at the current time, as a correction on
-    the prior's current target. Before the first plan the prior acts alone. Use with a real-time loop.
+    the prior's current target. Before the first plan, and while the latest plan is older than its horizon,
+    the prior acts alone (measured: 40 ms old corrections made the walk worse than pure RL). Use with a
+    real-time loop.
     """
 
     def reset(self, data: mujoco.MjData) -> None:
@@ -127,7 +129,9 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
         self._latest: Plan | None = None
         self._error: BaseException | None = None
         self.plan_done_wall: list[float] = []  # wall clock at each plan's completion
-        self.staleness: list[float] = []  # simulated age of the applied plan at each physics step
+        self.staleness: list[float] = []  # simulated age of the latest plan at each physics step
+        self.stale_steps = 0  # physics steps that fell back to the prior because the latest plan was too old
+        self.max_staleness = self.planner.config.horizon
         if not self.cost.empty:
             self._thread = threading.Thread(target=self._work, name="rgb-planner", daemon=True)
             self._thread.start()
@@ -163,7 +167,11 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
         self._new_state.set()
         if plan is None:
             return q_rl
-        self.staleness.append(data.time - plan.t0)
+        age = data.time - plan.t0
+        self.staleness.append(age)
+        if age > self.max_staleness:  # a plan older than its horizon is feedback on a past state: skip it
+            self.stale_steps += 1
+            return q_rl
         # the plan's correction rides on the prior's current target: a plan that finished after the prior
         # moved on (50 Hz) still corrects the new target instead of replaying the old one
         return (q_rl + plan.correction_at(data.time).numpy()).astype(float)

@@ -125,6 +125,7 @@ def planner_metrics(controller) -> dict:
             "update_rate_hz_p5": float(np.percentile(rates, 5)),
             "staleness_ms_mean": float(stale.mean()) if stale.size else float("nan"),
             "staleness_ms_p95": float(np.percentile(stale, 95)) if stale.size else float("nan"),
+            "stale_fraction": controller.stale_steps / max(1, len(controller.staleness)),
         }
     return {
         **extra,
