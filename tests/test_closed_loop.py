@@ -53,3 +53,22 @@ def test_rgb_steers_back_where_rl_drifts(setup):
     (rl_yaw, rl_lateral), (rgb_yaw, rgb_lateral) = result["rl"], result["rgb"]
     assert rl_yaw > 4.0 and rgb_yaw < 1.0
     assert rgb_lateral < 0.5 * rl_lateral
+
+
+def test_async_mode_plans_beside_a_real_time_world(setup):
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
+    traj = run_episode(setup.world, ctrl, 0.5, seed=0, realtime=True)
+    assert ctrl.planner.stats.plans > 3 and len(ctrl.staleness) > 0
+    assert traj.real_time_factor < 1.2  # paced by the wall clock, not faster
+    assert ctrl._thread is None  # the loop closed the planner thread
+
+
+def test_async_planner_failure_is_raised(setup):
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("backend exploded")
+
+    ctrl.planner.plan = broken
+    with pytest.raises(RuntimeError, match="planner thread failed"):
+        run_episode(setup.world, ctrl, 1.0, seed=0, realtime=True)
