@@ -51,8 +51,8 @@ class RLGuidedMPPI:
         q_default: np.ndarray,
         command,
         physics_dt: float,
-        planner: "KnotMPPI",
-        cost: "TaskCost",
+        planner: KnotMPPI,
+        cost: TaskCost,
         replan_rate: float = 280.0,
         warm_start: bool = True,
         cost_extras: dict | None = None,
@@ -65,7 +65,6 @@ class RLGuidedMPPI:
         self.replan_period = 1.0 / replan_rate
         self.warm_start = warm_start
         self.cost_extras = cost_extras or {}
-        self.physics_dt = physics_dt
         self.plan_times: list[float] = []  # simulated start time of each plan
         self.plan_latencies: list[float] = []  # wall seconds per plan
 
