@@ -251,12 +251,13 @@ class KnotMPPI:
             torch.cuda.current_stream(self.device).wait_stream(stream)
             graph = torch.cuda.CUDAGraph()
             graph.register_generator_state(self.generator)  # our seeded generator advances on each replay
-            with wp.ScopedStream(wp.stream_from_torch(stream)), torch.cuda.graph(graph, stream=stream):
-                wp.capture_begin(device=backend.wp_device, force_module_load=False, external=True)
+            wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
+            with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
+                wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
                 try:
                     self._graph_out = self._iterate(self._graph_in, run, cost)
                 finally:
-                    wp.capture_end(device=backend.wp_device)
+                    wp.capture_end(stream=wp_stream)
             self._graph = graph
             self.graph_mode = "plan"
         except Exception as exc:  # say so loudly; the backend's horizon graph still serves

@@ -133,7 +133,9 @@ class WarpBackend(RolloutBackend):
 
         The returned tensors are views of the backend's buffers, valid until the next rollout."""
         self._targets.copy_(targets)
-        if self.device.type == "cuda":
+        if self.device.type == "cuda" and not replay:
+            self._launch_horizon()  # inside the caller's capture: keep Warp's (capturing) scoped stream
+        elif self.device.type == "cuda":
             with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
                 self._launch(replay)
         else:
