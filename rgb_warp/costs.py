@@ -6,6 +6,8 @@ weight * term over steps (and optional terminal terms on the last state). No ter
 """
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -133,7 +135,7 @@ class TaskCost:
         return total
 
 
-def _accepts(name: str) -> set[str]:
-    import inspect
-
-    return set(inspect.signature(COST_TERMS[name]).parameters) - {"rollout", "start"}
+@functools.lru_cache(maxsize=None)
+def _accepts(name: str) -> frozenset[str]:
+    """Keyword parameters of a registered term (cached: the cost runs on every plan)."""
+    return frozenset(inspect.signature(COST_TERMS[name]).parameters) - {"rollout", "start"}
