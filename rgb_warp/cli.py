@@ -167,10 +167,9 @@ def show(setup, traj, video_path: Path, args) -> None:
     if not (args.video or args.viewer):
         return
     from rgb_warp.render import RenderUnavailable, replay_in_viewer, write_video
-    from rgb_warp.robot import build_model
 
     try:
-        world = build_model(setup.policy.meta.kp, setup.policy.meta.kd, visual=True)
+        world = setup.visual_world()
     except (AssetError, FileNotFoundError) as exc:
         print(f"  skipping video/viewer: the meshes are not available ({exc})")
         return

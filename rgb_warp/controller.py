@@ -83,7 +83,7 @@ class RLGuidedMPPI:
         """Host-side mean of the next plan: the prior's knots, or the previous plan shifted to start at t."""
         if self.plan is None or prior_updated or not self.warm_start:
             return prior_knots
-        return self.plan.knots_at(t + self.plan.knot_times.cpu()).float()
+        return self.plan.shifted_knots(t)
 
     def replan(self, state: SimState, prior_updated: bool) -> Plan:
         H = self.planner.config.num_knots

@@ -27,6 +27,14 @@ class Setup:
     world: mujoco.MjModel
     planner_model: mujoco.MjModel
     info: RobotInfo
+    _visual_world: mujoco.MjModel | None = None
+
+    def visual_world(self) -> mujoco.MjModel:
+        """The world model with meshes, built on first use (only rendering needs it)."""
+        if self._visual_world is None:
+            self._visual_world = build_model(self.policy.meta.kp, self.policy.meta.kd, visual=True,
+                                             assets=ensure_assets(self.assets.root, meshes=True))
+        return self._visual_world
 
 
 def planner_options(kind: str = "full", timestep: float | None = None) -> PlannerModelOptions:

@@ -104,22 +104,28 @@ class Plan:
     def target_at(self, t: float) -> torch.Tensor:
         """The plan evaluated at absolute time t (held constant past its last knot), on the host:
         the world's PD loop asks every physics step, and the knots come off the device once per plan."""
-        return self.knots_at(torch.tensor([t]))[0]
+        return self._host_eval(torch.tensor([t], dtype=torch.float64))[0][0]
 
     def correction_at(self, t: float) -> torch.Tensor:
         """What the plan adds to its base (refined minus base) at absolute time t, on the host."""
-        times = torch.tensor([t])
-        return self.knots_at(times)[0] - self.knots_at(times, base=True)[0]
+        refined, base = self._host_eval(torch.tensor([t], dtype=torch.float64))
+        return refined[0] - base[0]
 
-    def knots_at(self, times: torch.Tensor, base: bool = False) -> torch.Tensor:
-        """The refined (or base) plan at absolute times [K] -> [K, J], on the host."""
-        if self._host is None:
+    def shifted_knots(self, t: float) -> torch.Tensor:
+        """This plan's refined knots moved to start at absolute time t (a warm start), on the host."""
+        return self._host_eval(t + self._host_copy()[2])[0]
+
+    def _host_copy(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        if self._host is None:  # the one device->host copy of a plan's knots
             ref = self.knots if self.base is None else self.base
-            self._host = (self.knots.detach().cpu(), ref.detach().cpu(), self.knot_times.detach().cpu())
-        knot_times = self._host[2]
-        query = times.to(knot_times.dtype) - self.t0
-        W = spline.interpolation_matrix(knot_times, query, self.kind).to(self._host[0].dtype)
-        return spline.interpolate(self._host[1 if base else 0], W)
+            self._host = (self.knots.detach().cpu(), ref.detach().cpu(), self.knot_times.detach().cpu().double())
+        return self._host
+
+    def _host_eval(self, times: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(refined, base) plan at absolute times [K] -> two [K, J], one interpolation matrix for both."""
+        refined, base, knot_times = self._host_copy()
+        W = spline.interpolation_matrix(knot_times, times.double() - self.t0, self.kind).to(refined.dtype)
+        return spline.interpolate(refined, W), spline.interpolate(base, W)
 
 
 @dataclass
