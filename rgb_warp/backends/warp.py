@@ -33,8 +33,10 @@ ROWS_PER_CONTACT = {mujoco.mjtCone.mjCONE_PYRAMIDAL: 4, mujoco.mjtCone.mjCONE_EL
 
 
 def contact_capacity(model: mujoco.MjModel, margin: float = 2.0) -> tuple[int, int]:
-    """(nconmax, njmax) per world from the model: two contacts per explicit pair and per collision geom,
-    rows for every frictional dof, limited joint/tendon and contact row, times ``margin``."""
+    """(nconmax, njmax) per world from the model.
+
+    nconmax: ``margin`` x two contacts per explicit pair (capsule-plane gives two), plus one per colliding geom.
+    njmax: a row per frictional dof, limited joint and limited tendon, plus the rows of nconmax contacts."""
     colliding = int(np.sum((model.geom_contype != 0) | (model.geom_conaffinity != 0)))
     nconmax = int(np.ceil(margin * 2 * max(model.npair, 1))) + colliding
     rows = int(np.sum(model.dof_frictionloss > 0)) + int(model.jnt_limited.sum()) + int(model.tendon_limited.sum())
