@@ -65,7 +65,9 @@ def resolve_backend(name: str) -> str:
     return name
 
 
-def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: str | None = None) -> RolloutBackend:
+def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: str | None = None,
+                 **warp_options) -> RolloutBackend:
+    """``warp_options`` go to WarpBackend (e.g. solver_early_exit)."""
     name = resolve_backend(name)
     steps = config.horizon_steps(model.opt.timestep)
     if name == "mujoco":
@@ -74,7 +76,7 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
         return MujocoBackend(model, config.num_samples, steps, device="cpu")
     from rgb_warp.backends.warp import WarpBackend
 
-    return WarpBackend(model, config.num_samples, steps, device=device)
+    return WarpBackend(model, config.num_samples, steps, device=device, **warp_options)
 
 
 def make_controller(

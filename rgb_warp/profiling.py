@@ -4,6 +4,7 @@ from __future__ import annotations
 import platform
 import statistics
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -14,9 +15,9 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controller import RLController
 from rgb_warp.costs import TaskCost
 from rgb_warp.experiments import get_experiment
-from rgb_warp.factory import Setup, make_backend
+from rgb_warp.factory import Setup, load_setup, make_backend
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
-from rgb_warp.robot import standing_state
+from rgb_warp.robot import PlannerModelOptions, standing_state
 
 
 def walking_state(setup: Setup, seconds: float = 0.75) -> SimState:
@@ -43,10 +44,10 @@ def _stats(samples_s: list[float]) -> dict:
 
 
 def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, warmup: int,
-                config: MPPIConfig | None = None, capture_plan: bool = True) -> dict:
+                config: MPPIConfig | None = None, capture_plan: bool = True, **warp_options) -> dict:
     base = config or MPPIConfig()
     config = MPPIConfig(**{**base.__dict__, "num_samples": num_samples})
-    backend = make_backend(backend_name, setup.planner_model, config)
+    backend = make_backend(backend_name, setup.planner_model, config, **warp_options)
     planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
                        capture_plan=capture_plan)
     state = walking_state(setup)
@@ -74,7 +75,11 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
         physics_times.append(time.perf_counter() - t0)
     plan, physics = _stats(plan_times), _stats(physics_times)
     steps = num_samples * planner.horizon_steps
+    niter = getattr(backend, "solver_niter", None)  # Warp: Newton iterations of the horizon's last step
+    solver = {} if niter is None else {"solver_niter_mean": float(niter.float().mean()),
+                                       "solver_niter_max": int(niter.max())}
     return {
+        **solver,
         "backend": backend.name,
         "num_samples": num_samples,
         "horizon_steps": planner.horizon_steps,
@@ -86,6 +91,40 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
         "graph": planner.graph_mode,  # "plan": whole iteration; "horizon": physics only (Warp CPU or CUDA graph)
         "device": device_name(device),
     }
+
+
+# Planner-model levers of issue 6, each alone and combined: (model options, WarpBackend options).
+LEVERS: dict[str, tuple[PlannerModelOptions, dict]] = {
+    "full": (PlannerModelOptions(), {}),
+    "tolerance 1e-5": (PlannerModelOptions(tolerance=1e-5), {}),
+    "no frictionloss": (PlannerModelOptions(frictionloss=False), {}),
+    "no tendon limits": (PlannerModelOptions(tendon_limits=False), {}),
+    "3 foot capsules": (PlannerModelOptions(foot_capsules=(2, 4, 6)), {}),
+    "Newton 4 it, ls 10": (PlannerModelOptions(iterations=4, ls_iterations=10), {}),
+    "dt 0.004": (PlannerModelOptions(timestep=0.004), {}),
+    "lean": (PlannerModelOptions.lean(), {}),
+    "lean, dt 0.004": (PlannerModelOptions.lean(0.004), {}),
+    "lean, dt 0.004, fixed iterations": (PlannerModelOptions.lean(0.004), {"solver_early_exit": False}),
+    "lean, dt 0.004, Newton 2 it, fixed": (replace(PlannerModelOptions.lean(0.004), iterations=2),
+                                           {"solver_early_exit": False}),
+}
+
+
+def profile_levers(samples: list[int], plans: int, warmup: int, policy: str = "fastsac",
+                   names: list[str] | None = None) -> list[dict]:
+    """Warp plan latency and bare physics for each planner-model lever (one row per lever and N)."""
+    rows = []
+    for name in names or list(LEVERS):
+        options, warp_options = LEVERS[name]
+        setup = load_setup(policy, planner=options)
+        for n in samples:
+            row = {"lever": name, **profile_one(setup, "warp", n, plans, warmup, **warp_options)}
+            rows.append(row)
+            print(f"{name:>36} N={n:>5}  plan {row['plan']['median_ms']:7.2f} ms (p95 {row['plan']['p95_ms']:.2f})"
+                  f"  physics {row['physics']['median_ms']:7.2f} ms  T={row['horizon_steps']}"
+                  f"  niter {row.get('solver_niter_mean', float('nan')):.1f}/{row.get('solver_niter_max', -1)}"
+                  f"  graph={row['graph']}", flush=True)
+    return rows
 
 
 def device_name(device: torch.device) -> str:

@@ -105,6 +105,7 @@ class PlannerModelOptions:
     foot_capsules: tuple[int, ...] | None = None  # which of the 7 foot capsules per foot keep their floor pair
     iterations: int | None = None  # Newton iterations
     ls_iterations: int | None = None  # line-search iterations
+    tolerance: float | None = None  # solver early-exit tolerance (the G1 model asks 1e-8)
 
     @classmethod
     def lean(cls, timestep: float | None = None) -> "PlannerModelOptions":
@@ -134,6 +135,8 @@ def apply_planner_options(spec: mujoco.MjSpec, options: PlannerModelOptions) -> 
         spec.option.iterations = options.iterations
     if options.ls_iterations is not None:
         spec.option.ls_iterations = options.ls_iterations
+    if options.tolerance is not None:
+        spec.option.tolerance = options.tolerance
 
 
 def build_planner_model(kp, kd, options: PlannerModelOptions | None = None,

@@ -23,6 +23,8 @@ for step in "$@"; do
     sync_lean4) python $REPO/scripts/run_warp.py --controller rgb --backend warp --mode sync --planner-model lean --planner-dt 0.004 --no-progress --out $OUT/sync_lean4 > $OUT/sync_lean4.log 2>&1; grep -E "RMSE|fell|drift|latency|rate" $OUT/sync_lean4.log ;;
     async_lean4) timeout 80 python $REPO/scripts/run_warp.py --backend warp --mode async --planner-model lean --planner-dt 0.004 --no-progress --out $OUT/async_lean4 > $OUT/async_lean4.log 2>&1; tail -60 $OUT/async_lean4.log ;;
     async_n1024) python $REPO/scripts/run_warp.py --controller rgb --backend warp --mode async -N 1024 --no-progress --out $OUT/async_n1024 > $OUT/async_n1024.log 2>&1; tail -60 $OUT/async_n1024.log ;;
+    levers) timeout 330 python $REPO/scripts/profile_throughput.py --levers --samples 128 1024 --plans 50 --warmup 3 --json $OUT/levers.json > $OUT/levers.log 2>&1; grep -E "^\||WARN|Error" $OUT/levers.log ;;
+    main_lean) timeout 130 python $REPO/scripts/run_warp.py --no-progress --planner-model lean --planner-dt 0.004 --out $OUT/main_lean > $OUT/main_lean.log 2>&1; grep -E "==|metric|RMSE|fell|drift|rate|stale|latency|factor|WARN" $OUT/main_lean.log ;;
     main) timeout 130 python $REPO/scripts/run_warp.py --no-progress --out $OUT/main > $OUT/main.log 2>&1; grep -E "==|metric|RMSE|fell|drift|rate|stale|latency|factor|WARN" $OUT/main.log ;;
     *) echo "unknown step $step" ;;
   esac

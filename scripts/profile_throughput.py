@@ -12,7 +12,7 @@ from pathlib import Path
 import torch
 
 from rgb_warp.factory import load_setup, planner_options
-from rgb_warp.profiling import environment, profile_one, rollout_overhead
+from rgb_warp.profiling import LEVERS, environment, profile_levers, profile_one, rollout_overhead
 
 
 def main(argv=None) -> int:
@@ -26,13 +26,28 @@ def main(argv=None) -> int:
     p.add_argument("--planner-model", default="full", choices=["full", "lean"])
     p.add_argument("--planner-dt", type=float, help="rollout timestep [s] (default 0.002)")
     p.add_argument("--overhead", action="store_true", help="also time mujoco.rollout against raw mj_step calls")
+    p.add_argument("--levers", nargs="*", metavar="NAME",
+                   help="instead: the planner-model levers (all, or those named; see rgb_warp.profiling.LEVERS)"
+                        " on the Warp backend, for --samples")
     p.add_argument("--json", type=Path, default=Path("results/throughput.json"))
     args = p.parse_args(argv)
     if args.quick:
         args.samples, args.plans, args.warmup = [16, 32], 5, 1
-    setup = load_setup(planner=planner_options(args.planner_model, args.planner_dt))
     env = environment()
     print("environment:", env)
+    if args.levers is not None:
+        unknown = set(args.levers) - set(LEVERS)
+        if unknown:
+            p.error(f"unknown levers {sorted(unknown)}; choose from {list(LEVERS)}")
+        rows = profile_levers(args.samples, args.plans, args.warmup, names=args.levers or None)
+        print("\n| lever | N | steps | plan median [ms] | p95 | bare physics [ms] | Newton it. (mean/max) | graph |")
+        print("|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['lever']} | {r['num_samples']} | {r['horizon_steps']} | {r['plan']['median_ms']:.2f} |"
+                  f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} |"
+                  f" {r.get('solver_niter_mean', float('nan')):.1f}/{r.get('solver_niter_max', -1)} | {r['graph']} |")
+        return _write(args.json, {"environment": env, "levers": rows})
+    setup = load_setup(planner=planner_options(args.planner_model, args.planner_dt))
     rows = []
     for backend in args.backends:
         for n in args.samples:
@@ -58,9 +73,13 @@ def main(argv=None) -> int:
     if args.overhead:
         result["rollout_overhead"] = rollout_overhead(setup)
         print("\nmujoco.rollout vs raw mj_step (N=128, T=10, same noisy targets, best of 5):", result["rollout_overhead"])
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(result, indent=2))
-    print(f"\nwritten to {args.json}")
+    return _write(args.json, result)
+
+
+def _write(path: Path, result: dict) -> int:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2))
+    print(f"\nwritten to {path}")
     return 0
 
 

@@ -60,6 +60,7 @@ class WarpBackend(RolloutBackend):
         nconmax: int | None = None,
         njmax: int | None = None,
         use_graph: bool = True,
+        solver_early_exit: bool = True,
     ):
         device = device or default_device()
         super().__init__(model, num_samples, horizon_steps, device)
@@ -71,6 +72,9 @@ class WarpBackend(RolloutBackend):
         N, T = num_samples, horizon_steps
         with wp.ScopedDevice(self.wp_device):
             self.m = mjw.put_model(model)
+            # True: the solver stops at convergence (a CUDA conditional graph node); False: always
+            # model.opt.iterations iterations, fewer launches when that count is small
+            self.m.opt.graph_conditional = solver_early_exit
             self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
         zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
         self._state_src = {k: zeros(n) for k, n in (("qpos", model.nq), ("qvel", model.nv), ("act", model.na),
@@ -82,6 +86,7 @@ class WarpBackend(RolloutBackend):
         self._wp_targets = wp.from_torch(self._targets)
         self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
         self._overflow = wp.to_torch(self.d.overflow)
+        self.solver_niter = wp.to_torch(self.d.solver_niter)  # per world, of the last step (profiling)
         self._time_offsets = self.timestep * torch.arange(1, T + 1, dtype=torch.float32, device=self.device)
         self.graph = None
         self.graph_enabled = False
