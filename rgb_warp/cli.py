@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from rgb_warp.assets import AssetError
 from rgb_warp.experiments import EXPERIMENTS, PAPER_EXPERIMENTS, get_experiment
-from rgb_warp.factory import (BACKENDS, load_setup, make_controller, planner_metrics, planner_options,
+from rgb_warp.factory import (BACKENDS, PLANNER_MODELS, load_setup, make_controller, planner_metrics, planner_options,
                               resolve_backend)
 from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
@@ -99,8 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--temperature-mode", default="absolute", choices=["absolute", "spread"],
                    help="spread: lambda is multiplied by the std of each plan's sample costs")
     p.add_argument("--joints", default="all", help="'all', 'legs' or comma-separated joint names")
-    p.add_argument("--planner-model", default="full", choices=["full", "lean"],
-                   help="lean: no frictionloss/tendon limits, 3 of 7 foot capsules, Newton 4 iterations")
+    p.add_argument("--planner-model", default="full", choices=PLANNER_MODELS,
+                   help="full: the world's physics; lean: no frictionloss/tendon limits, 3 foot capsules, Newton 4;"
+                        " fast: lean with only the foot-floor contact pairs and dt 0.004 (see README)")
     p.add_argument("--planner-dt", type=positive(float), help="rollout timestep [s] (default: the world's 0.002)")
     p.add_argument("--replan-rate", type=positive(float), default=280.0, help="sync mode: plans per simulated s")
     p.add_argument("--no-warm-start", action="store_true", help="start every plan from the prior's target")

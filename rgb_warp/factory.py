@@ -18,6 +18,7 @@ from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_pl
 
 BACKENDS = ("auto", "mujoco", "warp")
 MODES = ("sync", "async")
+PLANNER_MODELS = ("full", "lean", "fast")
 
 
 @dataclass
@@ -42,7 +43,9 @@ def planner_options(kind: str = "full", timestep: float | None = None) -> Planne
         return PlannerModelOptions(timestep=timestep)
     if kind == "lean":
         return PlannerModelOptions.lean(timestep)
-    raise ValueError(f"unknown planner model {kind!r}; choose 'full' or 'lean'")
+    if kind == "fast":
+        return PlannerModelOptions.fast(timestep or 0.004)
+    raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
 
 
 def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu",

@@ -21,8 +21,8 @@ from rgb_warp.robot import PlannerModelOptions, standing_state
 
 
 def walking_state(setup: Setup, seconds: float = 0.75) -> SimState:
-    """A mid-stride state from a pure-RL walk: realistic contacts for timing."""
-    model = setup.planner_model
+    """A mid-stride state from a pure-RL walk in the world model: realistic contacts for timing."""
+    model = setup.world
     data = standing_state(model)
     ctrl = RLController(setup.policy, setup.info.q_default, (1.0, 0.0, 0.0), model.opt.timestep)
     ctrl.reset(data)
@@ -95,18 +95,20 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
 
 # Planner-model levers of issue 6, each alone and combined: (model options, WarpBackend options).
 LEVERS: dict[str, tuple[PlannerModelOptions, dict]] = {
+    "full, sensors on (before)": (PlannerModelOptions(sensors=True), {}),
     "full": (PlannerModelOptions(), {}),
     "tolerance 1e-5": (PlannerModelOptions(tolerance=1e-5), {}),
     "no frictionloss": (PlannerModelOptions(frictionloss=False), {}),
     "no tendon limits": (PlannerModelOptions(tendon_limits=False), {}),
     "3 foot capsules": (PlannerModelOptions(foot_capsules=(2, 4, 6)), {}),
+    "foot-floor pairs only": (PlannerModelOptions(geom_contacts=False), {}),
     "Newton 4 it, ls 10": (PlannerModelOptions(iterations=4, ls_iterations=10), {}),
     "dt 0.004": (PlannerModelOptions(timestep=0.004), {}),
     "lean": (PlannerModelOptions.lean(), {}),
     "lean, dt 0.004": (PlannerModelOptions.lean(0.004), {}),
-    "lean, dt 0.004, fixed iterations": (PlannerModelOptions.lean(0.004), {"solver_early_exit": False}),
-    "lean, dt 0.004, Newton 2 it, fixed": (replace(PlannerModelOptions.lean(0.004), iterations=2),
-                                           {"solver_early_exit": False}),
+    "fast (lean, pairs only, dt 0.004)": (PlannerModelOptions.fast(0.004), {}),
+    "fast, fixed iterations": (PlannerModelOptions.fast(0.004), {"solver_early_exit": False}),
+    "fast, dt 0.005": (PlannerModelOptions.fast(0.005), {}),
 }
 
 
@@ -125,6 +127,35 @@ def profile_levers(samples: list[int], plans: int, warmup: int, policy: str = "f
                   f"  niter {row.get('solver_niter_mean', float('nan')):.1f}/{row.get('solver_niter_max', -1)}"
                   f"  graph={row['graph']}", flush=True)
     return rows
+
+
+def kernel_breakdown(setup: Setup, num_samples: int = 128, top: int = 25) -> dict:
+    """Per-kernel GPU time of one eager horizon (Warp's activity timing): where the physics time goes."""
+    import warp as wp
+
+    config = MPPIConfig(num_samples=num_samples)
+    backend = make_backend("warp", setup.planner_model, config)
+    backend.load_state(walking_state(setup))
+    mean = torch.tensor(setup.info.q_default, dtype=torch.float32, device=backend.device)
+    g = torch.Generator(device=backend.device).manual_seed(0)
+    noise = config.sigma * torch.randn((num_samples, 1, mean.numel()), generator=g, device=backend.device)
+    targets = (mean + noise).expand(-1, backend.horizon_steps, -1).contiguous()
+    backend.run_loaded(targets, replay=False)
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+    backend.run_loaded(targets, replay=False)
+    results = wp.timing_end()
+    by_name: dict[str, list[float]] = {}
+    for r in results:
+        by_name.setdefault(r.name, []).append(r.elapsed)
+    rows = sorted(((k, len(v), sum(v)) for k, v in by_name.items()), key=lambda x: -x[2])
+    total = sum(r[2] for r in rows)
+    T = backend.horizon_steps
+    print(f"\nkernel breakdown, N={num_samples}, {T} eager steps: {len(results)} launches"
+          f" ({len(results) / T:.0f} per step), kernel time {total:.2f} ms")
+    for name, count, ms in rows[:top]:
+        print(f"  {ms:7.3f} ms {100 * ms / total:5.1f} %  x{count:<4d} {name}")
+    return {"num_samples": num_samples, "steps": T, "launches": len(results), "kernel_ms": total,
+            "kernels": [{"name": n, "count": c, "ms": t} for n, c, t in rows]}
 
 
 def device_name(device: torch.device) -> str:

@@ -5,7 +5,7 @@ limits, so ``ctrl = q_des`` means the same in plain MuJoCo, ``mujoco.rollout`` a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -106,6 +106,13 @@ class PlannerModelOptions:
     iterations: int | None = None  # Newton iterations
     ls_iterations: int | None = None  # line-search iterations
     tolerance: float | None = None  # solver early-exit tolerance (the G1 model asks 1e-8)
+    geom_contacts: bool = True  # contacts beyond the explicit foot-floor pairs (body-floor, self-collision)
+    sensors: bool = False  # the planner reads qpos/qvel only; the G1's accelerometer costs an extra RNE pass
+
+    @classmethod
+    def fast(cls, timestep: float | None = 0.004) -> "PlannerModelOptions":
+        """Lean, only the foot-floor contact pairs, dt 0.004: the GPU planner's model (issue 6's sweep)."""
+        return replace(cls.lean(timestep), geom_contacts=False)
 
     @classmethod
     def lean(cls, timestep: float | None = None) -> "PlannerModelOptions":
@@ -137,14 +144,18 @@ def apply_planner_options(spec: mujoco.MjSpec, options: PlannerModelOptions) -> 
         spec.option.ls_iterations = options.ls_iterations
     if options.tolerance is not None:
         spec.option.tolerance = options.tolerance
+    if not options.geom_contacts:  # explicit <pair>s ignore contype/conaffinity, so the feet keep their contacts
+        for geom in spec.geoms:
+            geom.contype = geom.conaffinity = 0
+    if not options.sensors:
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
 
 
 def build_planner_model(kp, kd, options: PlannerModelOptions | None = None,
                         assets: Assets | None = None) -> mujoco.MjModel:
-    """The planner's model: no visual geoms, plus the given simplifications (none by default)."""
+    """The planner's model: no visual geoms, no sensors, plus the given simplifications (none by default)."""
     spec = load_spec(kp, kd, visual=False, assets=assets)
-    if options is not None:
-        apply_planner_options(spec, options)
+    apply_planner_options(spec, options or PlannerModelOptions())
     return spec.compile()
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import torch
 
-from rgb_warp.factory import load_setup, planner_options
-from rgb_warp.profiling import LEVERS, environment, profile_levers, profile_one, rollout_overhead
+from rgb_warp.factory import PLANNER_MODELS, load_setup, planner_options
+from rgb_warp.profiling import LEVERS, environment, kernel_breakdown, profile_levers, profile_one, rollout_overhead
 
 
 def main(argv=None) -> int:
@@ -23,12 +23,14 @@ def main(argv=None) -> int:
     p.add_argument("--plans", type=int, default=100)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--quick", action="store_true", help="N 16 and 32, 5 plans: a smoke run")
-    p.add_argument("--planner-model", default="full", choices=["full", "lean"])
+    p.add_argument("--planner-model", default="full", choices=PLANNER_MODELS)
     p.add_argument("--planner-dt", type=float, help="rollout timestep [s] (default 0.002)")
     p.add_argument("--overhead", action="store_true", help="also time mujoco.rollout against raw mj_step calls")
     p.add_argument("--levers", nargs="*", metavar="NAME",
                    help="instead: the planner-model levers (all, or those named; see rgb_warp.profiling.LEVERS)"
                         " on the Warp backend, for --samples")
+    p.add_argument("--breakdown", action="store_true",
+                   help="also time each GPU kernel of one eager horizon (N = first --samples; CUDA only)")
     p.add_argument("--json", type=Path, default=Path("results/throughput.json"))
     args = p.parse_args(argv)
     if args.quick:
@@ -48,6 +50,8 @@ def main(argv=None) -> int:
                   f" {r.get('solver_niter_mean', float('nan')):.1f}/{r.get('solver_niter_max', -1)} | {r['graph']} |")
         return _write(args.json, {"environment": env, "levers": rows})
     setup = load_setup(planner=planner_options(args.planner_model, args.planner_dt))
+    if args.breakdown and not torch.cuda.is_available():
+        p.error("--breakdown times CUDA kernels: it needs a GPU")
     rows = []
     for backend in args.backends:
         for n in args.samples:
@@ -70,6 +74,8 @@ def main(argv=None) -> int:
               f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} | {r['plan_over_physics']:.2f} |"
               f" {r['steps_per_s']/1e6:.3f} | {r['graph']} |")
     result = {"environment": env, "rows": rows}
+    if args.breakdown:
+        result["kernel_breakdown"] = kernel_breakdown(setup, args.samples[0])
     if args.overhead:
         result["rollout_overhead"] = rollout_overhead(setup)
         print("\nmujoco.rollout vs raw mj_step (N=128, T=10, same noisy targets, best of 5):", result["rollout_overhead"])

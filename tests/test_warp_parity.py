@@ -89,13 +89,20 @@ def test_parity_same_mppi_choice(backends, start_states, info):
     warp, ref = backends
     state = start_states["walking_600"]
     cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
-    start = torch.zeros(36)
+    # the same knot noise for both (CPU and CUDA generators differ for one seed); sample 0 is the mean
+    noise = 0.2 * torch.randn(N, 2, 29, generator=torch.Generator().manual_seed(7))
+    noise[0] = 0.0
     results = []
     for backend in (warp, ref):
-        cfg = MPPIConfig(num_samples=N, sigma=0.2, seed=7)
-        planner = KnotMPPI(cfg, backend, info.joint_names, torch.tensor(info.joint_range))
+        planner = KnotMPPI(MPPIConfig(num_samples=N, sigma=0.2), backend, info.joint_names,
+                           torch.tensor(info.joint_range))
+        on_device = noise.to(backend.device)
+        planner.sample = lambda mean, eps=on_device: eps
+        start = torch.zeros(36, device=backend.device)
         mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
-        plan = planner.plan(state, mean, lambda r: cost(r, start.to(r.qpos.device)))
+        plan = planner.plan(state, mean, lambda r, start=start: cost(r, start))
+        if backend is warp:
+            assert planner.graph_mode == {"cuda": "plan", "cpu": "horizon"}[backend.device.type]
         results.append(plan.costs.cpu())
     cw, cm = results
     assert int(cw.argmin()) == int(cm.argmin())
