@@ -19,6 +19,7 @@ import torch
 from tqdm import tqdm
 
 from rgb_warp.assets import AssetError
+from rgb_warp.robot import INTEGRATORS, JACOBIANS
 from rgb_warp.experiments import EXPERIMENTS, PAPER_EXPERIMENTS, get_experiment
 from rgb_warp.factory import (BACKENDS, PLANNER_MODELS, load_setup, make_controller, planner_metrics, planner_options,
                               resolve_backend)
@@ -99,9 +100,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--temperature-mode", default="absolute", choices=["absolute", "spread"],
                    help="spread: lambda is multiplied by the std of each plan's sample costs")
     p.add_argument("--joints", default="all", help="'all', 'legs' or comma-separated joint names")
-    p.add_argument("--planner-model", default="full", choices=PLANNER_MODELS,
-                   help="full: the world's physics; lean: no frictionloss/tendon limits, 3 foot capsules, Newton 4;"
-                        " fast: lean with only the foot-floor contact pairs and dt 0.004 (see README)")
+    p.add_argument("--planner-model", default="auto", choices=PLANNER_MODELS,
+                   help="the planner's model (the world is always the full model). full: the world's physics;"
+                        " lean: no frictionloss/tendon limits, 3 foot capsules, Newton 4 it.; fast: lean with only"
+                        " the foot-floor contact pairs, dt 0.004; auto (default): fast on the Warp backend, else full")
+    p.add_argument("--planner-integrator", choices=sorted(INTEGRATORS), help="override the planner model's integrator")
+    p.add_argument("--planner-jacobian", choices=sorted(JACOBIANS), help="override the planner model's Jacobian layout")
     p.add_argument("--planner-dt", type=positive(float), help="rollout timestep [s] (default: the world's 0.002)")
     p.add_argument("--replan-rate", type=positive(float), default=280.0, help="sync mode: plans per simulated s")
     p.add_argument("--no-warm-start", action="store_true", help="start every plan from the prior's target")
@@ -246,7 +250,9 @@ def main(argv=None) -> int:
     except (ValueError, ImportError) as exc:
         parser.error(f"invalid option: {exc}")
     try:
-        setup = load_setup(args.policy, planner=planner_options(args.planner_model, args.planner_dt))
+        planner_model = planner_options(args.planner_model, args.planner_dt, args.backend,
+                                        integrator=args.planner_integrator, jacobian=args.planner_jacobian)
+        setup = load_setup(args.policy, planner=planner_model)
     except (PolicyFileError, AssetError) as exc:
         parser.error(str(exc))
     try:
@@ -261,7 +267,9 @@ def main(argv=None) -> int:
     print(f"backend {args.backend}, mode {args.mode}, policy {args.policy}, seeds {args.seed}, "
           f"N {args.num_samples}, horizon {args.horizon} s, knots {args.knots}, sigma {args.sigma}, "
           f"lambda {args.temperature}")
-    results = {"options": {k: str(v) for k, v in vars(args).items()}, "runs": [], "summary": {}, "plots": []}
+    print(f"planner model: {planner_model}")
+    results = {"options": {k: str(v) for k, v in vars(args).items()}, "planner_model": str(planner_model),
+               "runs": [], "summary": {}, "plots": []}
     for name in experiments:
         experiment = get_experiment(name)
         columns, first_traj = {}, {}

@@ -1,7 +1,7 @@
 """Build the pieces of one run (policy, models, backend, planner, controller) from plain options."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -18,7 +18,7 @@ from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_pl
 
 BACKENDS = ("auto", "mujoco", "warp")
 MODES = ("sync", "async")
-PLANNER_MODELS = ("full", "lean", "fast")
+PLANNER_MODELS = ("auto", "full", "lean", "fast")
 
 
 @dataclass
@@ -38,14 +38,21 @@ class Setup:
         return self._visual_world
 
 
-def planner_options(kind: str = "full", timestep: float | None = None) -> PlannerModelOptions:
+def planner_options(kind: str = "full", timestep: float | None = None, backend: str = "mujoco",
+                    **overrides) -> PlannerModelOptions:
+    """The planner model's options by preset name; 'auto': 'fast' for the Warp backend, else 'full'.
+    ``overrides``: PlannerModelOptions fields (None values are ignored)."""
+    if kind == "auto":
+        kind = "fast" if backend == "warp" else "full"
     if kind == "full":
-        return PlannerModelOptions(timestep=timestep)
-    if kind == "lean":
-        return PlannerModelOptions.lean(timestep)
-    if kind == "fast":
-        return PlannerModelOptions.fast(timestep or 0.004)
-    raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
+        options = PlannerModelOptions(timestep=timestep)
+    elif kind == "lean":
+        options = PlannerModelOptions.lean(timestep)
+    elif kind == "fast":
+        options = PlannerModelOptions.fast(timestep or 0.004)
+    else:
+        raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
+    return replace(options, **{k: v for k, v in overrides.items() if v is not None})
 
 
 def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu",

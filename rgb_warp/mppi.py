@@ -1,6 +1,7 @@
 """Knot-based MPPI around a prior (torch): sampling, rollouts, importance weights, knot update."""
 from __future__ import annotations
 
+import gc
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -245,6 +246,8 @@ class KnotMPPI:
 
         backend = self.backend
         self._graph, self._graph_cost = None, cost
+        # an unreachable older graph (a previous planner's) must not be freed by the GC mid-capture
+        gc.collect()
         try:
             backend.load_state(state)
             self._graph_in = base.clone()

@@ -109,6 +109,10 @@ LEVERS: dict[str, tuple[PlannerModelOptions, dict]] = {
     "fast (lean, pairs only, dt 0.004)": (PlannerModelOptions.fast(0.004), {}),
     "fast, fixed iterations": (PlannerModelOptions.fast(0.004), {"solver_early_exit": False}),
     "fast, dt 0.005": (PlannerModelOptions.fast(0.005), {}),
+    "fast, implicitfast": (replace(PlannerModelOptions.fast(0.004), integrator="implicitfast"), {}),
+    "full, dense Jacobian": (PlannerModelOptions(jacobian="dense"), {}),
+    "fast, dense Jacobian": (replace(PlannerModelOptions.fast(0.004), jacobian="dense"), {}),
+    "fast, dense, dt 0.005": (replace(PlannerModelOptions.fast(0.005), jacobian="dense"), {}),
 }
 
 

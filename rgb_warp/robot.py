@@ -107,6 +107,8 @@ class PlannerModelOptions:
     ls_iterations: int | None = None  # line-search iterations
     tolerance: float | None = None  # solver early-exit tolerance (the G1 model asks 1e-8)
     geom_contacts: bool = True  # contacts beyond the explicit foot-floor pairs (body-floor, self-collision)
+    jacobian: str | None = None  # "dense": MuJoCo Warp picks sparse for nv > 32 (the G1 has 35)
+    integrator: str | None = None  # e.g. "implicitfast": PD damping integrated implicitly (coarse dt)
     sensors: bool = False  # the planner reads qpos/qvel only; the G1's accelerometer costs an extra RNE pass
 
     @classmethod
@@ -119,6 +121,14 @@ class PlannerModelOptions:
         """DESIGN §3.4's lean model: no frictionloss, no tendon limits, 3 of 7 foot capsules, Newton 4 it."""
         return cls(timestep=timestep, frictionloss=False, tendon_limits=False, foot_capsules=(2, 4, 6),
                    iterations=4, ls_iterations=10)
+
+
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+
+
+JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
+             "auto": mujoco.mjtJacobian.mjJAC_AUTO}
 
 
 def apply_planner_options(spec: mujoco.MjSpec, options: PlannerModelOptions) -> None:
@@ -147,6 +157,10 @@ def apply_planner_options(spec: mujoco.MjSpec, options: PlannerModelOptions) -> 
     if not options.geom_contacts:  # explicit <pair>s ignore contype/conaffinity, so the feet keep their contacts
         for geom in spec.geoms:
             geom.contype = geom.conaffinity = 0
+    if options.jacobian is not None:
+        spec.option.jacobian = JACOBIANS[options.jacobian]
+    if options.integrator is not None:
+        spec.option.integrator = INTEGRATORS[options.integrator]
     if not options.sensors:
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
 

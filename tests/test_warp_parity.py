@@ -128,18 +128,26 @@ def test_overflow_is_detected(model, start_states, info):
 @pytest.mark.slow
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="whole-plan CUDA graphs need a GPU")
 def test_graphed_plan_matches_eager_plan(model, start_states, info):
-    """The captured planning iteration (noise, spline, rollout, cost, update) gives the eager result."""
+    """The captured planning iteration (spline, rollout, cost, weights, update) gives the eager result for the
+    same noise, and its noise (drawn inside the graph) is fresh on every replay."""
     state = start_states["walking_600"]
     cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
     start = torch.zeros(36, device="cuda")
     cost_fn = lambda r: cost(r, start)
     mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
-    plans = []
+    noise = (0.2 * torch.randn(64, 2, 29, generator=torch.Generator().manual_seed(3))).cuda()
+    knots = {}
     for capture in (True, False):
         backend = warp_backend.WarpBackend(model, 64, T, device="cuda")
-        planner = KnotMPPI(MPPIConfig(num_samples=64, seed=3), backend, info.joint_names,
-                           torch.tensor(info.joint_range), capture_plan=capture)
-        plans.append([planner.plan(state, mean, cost_fn).knots.cpu() for _ in range(3)])
+        planner = KnotMPPI(MPPIConfig(num_samples=64), backend, info.joint_names, torch.tensor(info.joint_range),
+                           capture_plan=capture)
+        planner.sample = lambda m: noise
+        knots[capture] = planner.plan(state, mean, cost_fn).knots.cpu()
         assert planner.graph_mode == ("plan" if capture else "horizon")
-    for graphed, eager in zip(*plans):
-        torch.testing.assert_close(graphed, eager, atol=1e-4, rtol=0)
+    torch.testing.assert_close(knots[True], knots[False], atol=1e-4, rtol=0)
+    assert not torch.allclose(knots[True], mean)  # the update did something
+    backend = warp_backend.WarpBackend(model, 64, T, device="cuda")
+    planner = KnotMPPI(MPPIConfig(num_samples=64, seed=3), backend, info.joint_names, torch.tensor(info.joint_range))
+    first, second = (planner.plan(state, mean, cost_fn) for _ in range(2))
+    assert planner.graph_mode == "plan"
+    assert torch.isfinite(first.costs).all() and not torch.equal(first.costs, second.costs)

@@ -7,6 +7,7 @@ from Python. Buffer overflows are flagged per world after the rollout (the plann
 """
 from __future__ import annotations
 
+import gc
 import logging
 
 import mujoco
@@ -107,6 +108,7 @@ class WarpBackend(RolloutBackend):
                       self._wp_qvel])
 
     def _capture(self) -> None:
+        gc.collect()  # an unreachable older CUDA graph must not be destroyed during this capture
         try:
             with wp.ScopedDevice(self.wp_device):
                 self._launch_horizon()  # compile and warm up outside the capture
