@@ -11,10 +11,12 @@ import gc
 import logging
 
 import mujoco
-import mujoco_warp as mjw
 import numpy as np
 import torch
 import warp as wp
+
+wp.config.log_level = wp.LOG_WARNING  # no init banner, no line per compiled module (warnings still show)
+import mujoco_warp as mjw  # noqa: E402
 
 from rgb_warp import kernels
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
@@ -65,7 +67,6 @@ class WarpBackend(RolloutBackend):
     ):
         device = device or default_device()
         super().__init__(model, num_samples, horizon_steps, device)
-        wp.config.quiet = True
         wp.init()
         self.wp_device = wp.get_device("cuda:%d" % (self.device.index or 0) if self.device.type == "cuda" else "cpu")
         auto_con, auto_j = contact_capacity(model)
@@ -76,6 +77,10 @@ class WarpBackend(RolloutBackend):
             # True: the solver stops at convergence (a CUDA conditional graph node); False: always
             # model.opt.iterations iterations, fewer launches when that count is small
             self.m.opt.graph_conditional = solver_early_exit
+            # a planner model with few Newton iterations hits the limit on purpose; MuJoCo Warp would printf per
+            # world and step from inside the kernel (measured: N 8192 with 4 iterations 62 ms instead of 36 ms).
+            # The overflow bit is still set and counted as a solver limit, not as a buffer overflow.
+            self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS)
             self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
         zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
         self._state_src = {k: zeros(n) for k, n in (("qpos", model.nq), ("qvel", model.nv), ("act", model.na),
