@@ -3,6 +3,8 @@
 # scene and ONNX files into .device_assets/ (same layout as ~/.cache/rgb_warp), call 1 stages part1, call 2
 # carries .device/part2, .device_assets and this script and runs e.g.
 #   bash scripts/device_session.sh profile main parity
+# A fresh machine compiles MuJoCo Warp's CUDA kernels first (~2 min per planner model): budget for it.
+# The machine has no Warp CPU compiler: run only CUDA tests there (-k "cuda or graphed").
 # It installs the carried packages and the project, then runs the named steps; logs and results go to $OUT.
 source /tmp/devpkg/install.sh 2>/dev/null || source .device/part2/install.sh || exit 1
 export RGB_WARP_ASSETS=$PWD/.device_assets
@@ -27,9 +29,9 @@ for step in "$@"; do
     breakdown) for pm in full fast; do timeout 120 python $REPO/scripts/profile_throughput.py --backends warp --samples 128 --plans 20 --warmup 3 --planner-model $pm --breakdown --json $OUT/breakdown_$pm.json > $OUT/breakdown_$pm.log 2>&1; grep -A26 "kernel breakdown" $OUT/breakdown_$pm.log | head -16; done ;;
     quality) for cfg in "full 128" "fast 128" "fast 1024" "lean 128"; do set -- $cfg; timeout 200 python $REPO/scripts/run_warp.py --controller rgb --backend warp --mode sync --planner-model $1 -N $2 --seed 0 --no-progress --no-plots --out $OUT/q_$1_$2 > $OUT/q_$1_$2.log 2>&1; echo "-- $cfg"; grep -E "^\[|lateral RMSE|height RMSE|vx RMSE \[|drift|latency median|graph" $OUT/q_$1_$2.log; done ;;
     main_lean) timeout 130 python $REPO/scripts/run_warp.py --no-progress --planner-model lean --planner-dt 0.004 --out $OUT/main_lean > $OUT/main_lean.log 2>&1; grep -E "==|metric|RMSE|fell|drift|rate|stale|latency|factor|WARN" $OUT/main_lean.log ;;
-    graphed) timeout 150 python -m pytest -q -x -p no:cacheprovider -k "graphed or same_mppi" $REPO/tests/test_warp_parity.py > $OUT/graphed.log 2>&1; tail -3 $OUT/graphed.log ;;
+    graphed) timeout 150 python -m pytest -q -x -p no:cacheprovider -k "cuda or graphed" $REPO/tests/test_warp_parity.py > $OUT/graphed.log 2>&1; tail -3 $OUT/graphed.log ;;
     levers_final) timeout 150 python $REPO/scripts/profile_throughput.py --levers "full, sensors on (before)" "full" "full, dense Jacobian" "fast (lean, pairs only, dt 0.004)" "fast, dense Jacobian" "fast, dense, dt 0.005" --samples 128 1024 8192 --plans 100 --warmup 5 --json $OUT/levers_final.json > $OUT/levers_final.log 2>&1; grep -E "^\||WARN|Error" $OUT/levers_final.log ;;
-    main3) timeout 200 python $REPO/scripts/run_warp.py --no-progress --seed 0 1 2 --out $OUT/main3 > $OUT/main3.log 2>&1; grep -vE "^\[" $OUT/main3.log | grep -vE "^$" | head -90 ;;
+    main3) timeout 420 python $REPO/scripts/run_warp.py --no-progress --seed 0 1 2 --out $OUT/main3 > $OUT/main3.log 2>&1; grep -vE "^\[" $OUT/main3.log | grep -vE "^$" | head -90 ;;
     main_dense) timeout 100 python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --planner-jacobian dense --out $OUT/main_dense > $OUT/main_dense.log 2>&1; grep -E "==|RMSE \[|drift|rate|stale|latency|factor|fell|WARN" $OUT/main_dense.log ;;
     async_n1024) timeout 100 python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb -N 1024 --out $OUT/async_n1024 > $OUT/async_n1024.log 2>&1; grep -E "==|RMSE \[|drift|rate|stale|latency|factor|fell|WARN" $OUT/async_n1024.log ;;
     main) timeout 130 python $REPO/scripts/run_warp.py --no-progress --out $OUT/main > $OUT/main.log 2>&1; grep -E "==|metric|RMSE|fell|drift|rate|stale|latency|factor|WARN" $OUT/main.log ;;
