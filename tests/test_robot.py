@@ -1,5 +1,6 @@
 import mujoco
 import numpy as np
+import pytest
 
 from rgb_warp.controller import RLController
 from rgb_warp.robot import build_model, robot_info, standing_state
@@ -62,3 +63,28 @@ def test_lean_planner_model(policy, assets, model):
     np.testing.assert_allclose(lean.body_mass, model.body_mass)  # the robot is the same, only contacts thinned
     same = build_planner_model(policy.meta.kp, policy.meta.kd, assets=assets)
     assert same.npair == model.npair and same.opt.timestep == model.opt.timestep
+
+
+def test_fast_planner_model_and_presets(policy, assets, model):
+    """The 'fast' preset: lean, contacts only from the foot-floor pairs, dt 0.004; no planner model has sensors."""
+    from rgb_warp.factory import planner_options
+    from rgb_warp.robot import build_planner_model
+
+    fast = build_planner_model(policy.meta.kp, policy.meta.kd, planner_options("fast"), assets=assets)
+    assert fast.opt.timestep == 0.004 and fast.opt.iterations == 4 and fast.npair == 6
+    assert (fast.geom_contype == 0).all() and (fast.geom_conaffinity == 0).all()
+    assert fast.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR
+    data = mujoco.MjData(fast)
+    data.qpos[:] = model.qpos0
+    data.qpos[2] = 0.70  # feet below the floor plane: only the pairs can report these contacts
+    mujoco.mj_forward(fast, data)
+    assert data.ncon > 0
+    assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR  # the world keeps its sensors
+    assert planner_options("auto", backend="warp") == planner_options("fast")
+    assert planner_options("auto", backend="mujoco") == planner_options("full")
+    exact = planner_options("full", jacobian="dense", integrator="implicitfast")
+    compiled = build_planner_model(policy.meta.kp, policy.meta.kd, exact, assets=assets)
+    assert compiled.opt.jacobian == mujoco.mjtJacobian.mjJAC_DENSE
+    assert compiled.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    with pytest.raises(ValueError, match="unknown planner model"):
+        planner_options("tiny")

@@ -123,6 +123,8 @@ def test_overflow_is_detected(model, start_states, info):
     r = tiny.rollout(state, torch.tensor(info.q_default, dtype=torch.float32).expand(N, 2, 29).contiguous())
     assert r.overflow.all()
     assert r.diverged().all()
+    # the Newton iteration limit is a planner-model choice: no per-world printf from the solver kernel
+    assert not tiny.m.opt.warn_overflow & int(warp_backend.mjw.OverflowType.ITERATIONS)
 
 
 @pytest.mark.slow
