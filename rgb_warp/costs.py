@@ -37,6 +37,9 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
     return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+COST_STEP = 0.002  # [s] running costs are per this much horizon (see TaskCost.__call__)
+
+
 @register("lateral_position")
 def lateral_position(rollout: Rollout, start: torch.Tensor, y_des: float | None = None) -> torch.Tensor:
     """(y - y_des)^2; y_des defaults to the episode's start y."""
@@ -124,14 +127,18 @@ class TaskCost:
         return not any(t.weight > 0 for t in self.terms)
 
     def __call__(self, rollout: Rollout, start: torch.Tensor, **extra) -> torch.Tensor:
-        """Total cost S [N]: running terms summed over steps, terminal terms on the last state."""
+        """Total cost S [N]: running terms summed over steps, terminal terms on the last state.
+
+        A running term counts per COST_STEP of horizon (the paper's 0.002 s physics step): a coarser rollout
+        (5 x 0.004 s) gives the same S for the same trajectory, so the temperature keeps its meaning."""
+        step_weight = rollout.dt / COST_STEP
         total = torch.zeros(rollout.qpos.shape[0], dtype=rollout.qpos.dtype, device=rollout.qpos.device)
         for term in self.terms:
             if term.weight == 0:
                 continue
             kwargs = {**{k: v for k, v in extra.items() if k in _accepts(term.name)}, **term.params}
             per_step = COST_TERMS[term.name](rollout, start, **kwargs)
-            total = total + term.weight * (per_step[:, -1] if term.terminal else per_step.sum(dim=1))
+            total = total + term.weight * (per_step[:, -1] if term.terminal else step_weight * per_step.sum(dim=1))
         return total
 
 

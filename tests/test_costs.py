@@ -78,3 +78,19 @@ def test_velocity_tracking_in_heading_frame():
     per_step = COST_TERMS["velocity_tracking"](r, r.qpos0, command=(1.0, 0.0, 0.0))
     # heading frame: forward 0.8, lateral -0.1
     assert per_step.item() == pytest.approx((0.8 - 1.0) ** 2 + 0.1**2, rel=1e-5)
+
+
+def test_running_cost_is_per_paper_step_at_any_rollout_dt():
+    """The same linear drift sampled by 10 steps of 0.002 s or 5 of 0.004 s: about the same S (Riemann sums)."""
+    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    totals = {}
+    for dt, T in ((0.002, 10), (0.004, 5)):
+        times = dt * torch.arange(1, T + 1)
+        qpos = torch.zeros(1, T, 36)
+        qpos[..., 3] = 1.0
+        qpos[0, :, 1] = 2.0 * times  # y drifts at 2 m/s
+        r = Rollout(qpos, torch.zeros(1, T, 35), torch.zeros(1, T, 29), times, qpos[0, 0] * 0, torch.zeros(35),
+                    dt=dt)
+        totals[dt] = float(cost(r, torch.zeros(36))[0])
+    # right Riemann sums of 25 y(t)^2 per 0.002 s: 0.154 and 0.176 (without the step weight dt 0.004 gave 0.088)
+    assert totals[0.002] == pytest.approx(0.154, rel=1e-4) and totals[0.004] == pytest.approx(0.176, rel=1e-4)

@@ -42,6 +42,7 @@ class Rollout:
     qpos0: torch.Tensor  # [nq]  start state
     qvel0: torch.Tensor  # [nv]
     overflow: torch.Tensor | None = None  # [N] bool: a contact/constraint buffer overflowed in that world
+    dt: float = 0.002  # the rollout's physics step [s]
 
     def diverged(self, max_speed: float = 1e3) -> torch.Tensor:
         """[N] bool: non-finite or blown-up rollouts (or overflowed buffers)."""

@@ -56,6 +56,7 @@ class MujocoBackend(RolloutBackend):
             time=as_torch(times),
             qpos0=as_torch(state.qpos),
             qvel0=as_torch(state.qvel),
+            dt=self.timestep,
         )
 
     def close(self) -> None:

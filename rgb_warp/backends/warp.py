@@ -164,6 +164,7 @@ class WarpBackend(RolloutBackend):
             qpos0=src["qpos"],
             qvel0=src["qvel"],
             overflow=(self._overflow & BUFFER_OVERFLOWS) != 0,
+            dt=self.timestep,
         )
 
     def _launch(self, replay: bool) -> None:
@@ -176,4 +177,5 @@ class WarpBackend(RolloutBackend):
         self._check_targets(targets)
         self.load_state(state)
         r = self.run_loaded(targets)
-        return Rollout(r.qpos.clone(), r.qvel.clone(), targets, r.time, r.qpos0.clone(), r.qvel0.clone(), r.overflow)
+        return Rollout(r.qpos.clone(), r.qvel.clone(), targets, r.time, r.qpos0.clone(), r.qvel0.clone(), r.overflow,
+                       r.dt)
