@@ -49,7 +49,7 @@ def planner_options(kind: str = "full", timestep: float | None = None, backend: 
     elif kind == "lean":
         options = PlannerModelOptions.lean(timestep)
     elif kind == "fast":
-        options = PlannerModelOptions.fast(timestep or 0.004)
+        options = PlannerModelOptions.fast(timestep or 0.005)
     else:
         raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
     return replace(options, **{k: v for k, v in overrides.items() if v is not None})

@@ -108,11 +108,13 @@ LEVERS: dict[str, tuple[PlannerModelOptions, dict]] = {
     "lean, dt 0.004": (PlannerModelOptions.lean(0.004), {}),
     "fast (lean, pairs only, dt 0.004)": (PlannerModelOptions.fast(0.004), {}),
     "fast, fixed iterations": (PlannerModelOptions.fast(0.004), {"solver_early_exit": False}),
-    "fast, dt 0.005": (PlannerModelOptions.fast(0.005), {}),
+    "fast, dt 0.005": (PlannerModelOptions.fast(0.005), {}),  # the preset's default since 2026-12-13
     "fast, implicitfast": (replace(PlannerModelOptions.fast(0.004), integrator="implicitfast"), {}),
     "full, dense Jacobian": (PlannerModelOptions(jacobian="dense"), {}),
     "fast, dense Jacobian": (replace(PlannerModelOptions.fast(0.004), jacobian="dense"), {}),
     "fast, dense, dt 0.005": (replace(PlannerModelOptions.fast(0.005), jacobian="dense"), {}),
+    "fast, dt 0.005, fixed iterations": (PlannerModelOptions.fast(0.005), {"solver_early_exit": False}),
+    "fast, dt 0.005, Newton 2 it.": (replace(PlannerModelOptions.fast(0.005), iterations=2), {}),
 }
 
 

@@ -112,8 +112,9 @@ class PlannerModelOptions:
     sensors: bool = False  # the planner reads qpos/qvel only; the G1's accelerometer costs an extra RNE pass
 
     @classmethod
-    def fast(cls, timestep: float | None = 0.004) -> "PlannerModelOptions":
-        """Lean, only the foot-floor contact pairs, dt 0.004: the GPU planner's model (issue 6's sweep)."""
+    def fast(cls, timestep: float | None = 0.005) -> "PlannerModelOptions":
+        """Lean, only the foot-floor contact pairs, 4 steps of 0.005 s: the GPU planner's model (README, "Planner
+        speed on a GPU": 2.9x faster than full on an H100 at N 128, with task metrics at least as good)."""
         return replace(cls.lean(timestep), geom_contacts=False)
 
     @classmethod

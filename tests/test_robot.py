@@ -66,12 +66,12 @@ def test_lean_planner_model(policy, assets, model):
 
 
 def test_fast_planner_model_and_presets(policy, assets, model):
-    """The 'fast' preset: lean, contacts only from the foot-floor pairs, dt 0.004; no planner model has sensors."""
+    """The 'fast' preset: lean, contacts only from the foot-floor pairs, dt 0.005; no planner model has sensors."""
     from rgb_warp.factory import planner_options
     from rgb_warp.robot import build_planner_model
 
     fast = build_planner_model(policy.meta.kp, policy.meta.kd, planner_options("fast"), assets=assets)
-    assert fast.opt.timestep == 0.004 and fast.opt.iterations == 4 and fast.npair == 6
+    assert fast.opt.timestep == 0.005 and fast.opt.iterations == 4 and fast.npair == 6
     assert (fast.geom_contype == 0).all() and (fast.geom_conaffinity == 0).all()
     assert fast.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR
     data = mujoco.MjData(fast)
