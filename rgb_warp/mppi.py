@@ -89,7 +89,7 @@ def effective_sample_size(weights: torch.Tensor) -> float:
 
 @dataclass
 class Plan:
-    """A time-stamped plan: knots over [t0, t0 + horizon]."""
+    """A time-stamped plan: knots over [t0, t0 + horizon], on the host (KnotMPPI copies them off once)."""
 
     t0: float
     knots: torch.Tensor  # [H, J]
@@ -117,7 +117,7 @@ class Plan:
         return self._host_eval(t + self._host_copy()[2])[0]
 
     def _host_copy(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        if self._host is None:  # the one device->host copy of a plan's knots
+        if self._host is None:  # no copy for KnotMPPI's plans (host already); a hand-made Plan may be on a device
             ref = self.knots if self.base is None else self.base
             self._host = (self.knots.detach().cpu(), ref.detach().cpu(), self.knot_times.detach().cpu().double())
         return self._host
@@ -169,6 +169,7 @@ class KnotMPPI:
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
         self.upper = joint_range[:, 1].to(self.device, torch.float32)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
+        self.knot_times_host = self.knot_times.cpu()
         step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * dt
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
@@ -206,18 +207,23 @@ class KnotMPPI:
             self.backend.load_state(state)
             self._graph_in.copy_(base)
             self._graph.replay()
-            mean, costs, stats = (x.clone() for x in self._graph_out)
+            mean, costs, stats = self._graph_out
         else:
             mean, costs, stats = self._iterate(base, lambda targets: self.backend.rollout(state, targets), cost)
-        ess, diverged, overflowed, ok = stats.tolist()
+        # one device->host copy of everything the plan hands on (the knots, the costs, the stats): the world's
+        # PD loop evaluates the plan on the host, and the next plan's warm start is built there
+        H, J = mean.shape
+        packed = torch.cat([mean.reshape(-1), costs, stats]).cpu()
+        mean, costs = packed[: H * J].view(H, J), packed[H * J : -4]
+        ess, diverged, overflowed, ok = packed[-4:].tolist()
         all_diverged = ok == 0.0
         self.stats.plans += 1
         self.stats.diverged_rollouts += int(diverged)
         self.stats.overflowed_rollouts += int(overflowed)
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
-        return Plan(state.time, mean, self.knot_times, self.config.interpolation, base, costs, ess, int(diverged),
-                    all_diverged)
+        return Plan(state.time, mean, self.knot_times_host, self.config.interpolation,
+                    mean_knots.detach().to("cpu", torch.float32), costs, ess, int(diverged), all_diverged)
 
     def _iterate(self, base: torch.Tensor, rollout_fn, cost):
         """All MPPI iterations of one plan, on the device: (refined knots, last costs, stats [4])."""

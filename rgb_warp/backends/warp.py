@@ -83,8 +83,14 @@ class WarpBackend(RolloutBackend):
             self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS)
             self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
         zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
-        self._state_src = {k: zeros(n) for k, n in (("qpos", model.nq), ("qvel", model.nv), ("act", model.na),
-                                                     ("warmstart", model.nv), ("time", 1))}
+        # the start state lives in one flat device buffer, filled by one copy from one (pinned) host buffer
+        sizes = {"qpos": model.nq, "qvel": model.nv, "act": model.na, "warmstart": model.nv, "time": 1}
+        self._state_flat = zeros(sum(sizes.values()))
+        self._state_host = torch.zeros(self._state_flat.shape, pin_memory=self.device.type == "cuda")
+        self._state_src = dict(zip(sizes, torch.split(self._state_flat, list(sizes.values()))))
+        offsets = np.cumsum(list(sizes.values()))[:-1]
+        self._state_host_np = dict(zip(sizes, np.split(self._state_host.numpy(), offsets)))
+        self._state_copied = torch.cuda.Event() if self.device.type == "cuda" else None
         self._targets = zeros(N, T, model.nu)
         self._qpos = zeros(N, T, model.nq)
         self._qvel = zeros(N, T, model.nv)
@@ -135,12 +141,14 @@ class WarpBackend(RolloutBackend):
     def load_state(self, state: SimState) -> None:
         """Copy the plan's start state to the device (the only host->device transfer of a plan)."""
         state.validate()
-        src = self._state_src
-        src["qpos"].copy_(torch.from_numpy(state.qpos))
-        src["qvel"].copy_(torch.from_numpy(state.qvel))
-        src["act"].copy_(torch.from_numpy(state.act))
-        src["warmstart"].copy_(torch.from_numpy(state.qacc_warmstart))
-        src["time"].fill_(state.time)
+        if self._state_copied is not None:
+            self._state_copied.synchronize()  # the last upload has read the host buffer (normally long since)
+        host = self._state_host_np
+        host["qpos"][:], host["qvel"][:], host["act"][:] = state.qpos, state.qvel, state.act
+        host["warmstart"][:], host["time"][:] = state.qacc_warmstart, state.time
+        self._state_flat.copy_(self._state_host, non_blocking=True)
+        if self._state_copied is not None:
+            self._state_copied.record()
 
     def run_loaded(self, targets: torch.Tensor, replay: bool = True) -> Rollout:
         """Roll out from the loaded state; device-only, so it can itself be captured (replay=False).
