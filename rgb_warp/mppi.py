@@ -180,12 +180,19 @@ class KnotMPPI:
         self.graph_mode = "horizon" if getattr(backend, "graph_enabled", False) else "none"
 
     def sample(self, mean_knots: torch.Tensor) -> torch.Tensor:
-        """Knot noise eps [N, H, J]; sample 0 is the un-perturbed mean; knots clipped to joint limits."""
+        """Knot noise eps [N, H, J], zero-mean Gaussian; sample 0 is the un-perturbed mean.
+
+        Not clipped: clipping mean + eps at the joint limits would make the noise's average point away from
+        the limits, and the update would drift with it even when all costs are equal (measured: the walk lost
+        2 % of its speed). The rollouts clip the knots they execute (see _iterate)."""
         N, (H, J) = self.config.num_samples, mean_knots.shape
         eps = torch.randn((N, H, J), generator=self.generator, device=self.device) * self.sigma
         eps[0] = 0.0
-        knots = torch.clamp(mean_knots + eps, self.lower, self.upper)
-        return knots - mean_knots
+        return eps
+
+    def clip(self, knots: torch.Tensor) -> torch.Tensor:
+        """Knots inside the joint range: what a rollout or the robot executes."""
+        return torch.clamp(knots, self.lower, self.upper)
 
     def plan(
         self,
@@ -233,7 +240,7 @@ class KnotMPPI:
         any_finite = torch.ones((), dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
             eps = self.sample(mean)
-            rollout = rollout_fn(spline.interpolate(mean + eps, self.W))
+            rollout = rollout_fn(spline.interpolate(self.clip(mean + eps), self.W))
             costs = cost(rollout)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
@@ -242,7 +249,7 @@ class KnotMPPI:
                 overflowed = overflowed + rollout.overflow.sum()
             weights = importance_weights(costs, self.config.temperature, self.config.temperature_mode)
             any_finite = any_finite & (~bad).any()
-            mean = torch.where(any_finite, mean + torch.einsum("n,nhj->hj", weights, eps), base)
+            mean = torch.where(any_finite, self.clip(mean + torch.einsum("n,nhj->hj", weights, eps)), base)
         ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
         return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float()])
 

@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 import torch
 
+from rgb_warp import spline
+
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, effective_sample_size, importance_weights
 
@@ -74,14 +76,27 @@ def _planner(N=64, nan_rows=(), **kw):
     return KnotMPPI(cfg, ScriptedBackend(N, 10, nan_rows), ["a", "b", "c"], RANGE)
 
 
-def test_samples_include_prior_and_respect_limits():
+def test_samples_include_prior_and_rollouts_respect_limits():
     planner = _planner()
     mean = torch.tensor([[0.9, 0.0, -0.95]] * 2)
+    seen = []
+    rollout = planner.backend.rollout
+    planner.backend.rollout = lambda state, targets: seen.append(targets) or rollout(state, targets)
+    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    torch.testing.assert_close(seen[0][0], spline.interpolate(mean, planner.W))  # sample 0 is the prior
+    assert torch.all(seen[0] <= 1.0) and torch.all(seen[0] >= -1.0)  # executed targets inside the range
+    assert torch.all(plan.knots <= 1.0) and torch.all(plan.knots >= -1.0)
     eps = planner.sample(mean)
-    assert torch.all(eps[0] == 0)
-    knots = mean + eps
-    assert torch.all(knots <= 1.0 + 1e-7) and torch.all(knots >= -1.0 - 1e-7)
-    assert eps[1:].std() > 0.1
+    assert torch.all(eps[0] == 0) and eps[1:].std() > 0.1
+
+
+def test_equal_costs_near_a_limit_do_not_drift():
+    """Zero-mean noise: with all costs equal the update stays at the mean, even next to a joint limit
+    (clipping the samples instead pulled it ~0.1 away here)."""
+    planner = _planner(N=4096, temperature=1e9)
+    mean = torch.tensor([[0.95, 0.0, -0.95]] * 2)
+    plan = planner.plan(STATE, mean, lambda r: torch.zeros(r.qpos.shape[0]))
+    torch.testing.assert_close(plan.knots, mean, atol=0.02, rtol=0)
 
 
 def test_update_moves_toward_low_cost():
