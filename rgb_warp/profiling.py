@@ -56,7 +56,8 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
     cost = lambda r: cost_spec(r, start)
     # bare physics gets the same kind of noisy targets as the plans (noise makes the solver work harder)
-    targets = spline.interpolate(mean.to(backend.device) + planner.sample(mean.to(backend.device)), planner.W)
+    on_device = mean.to(backend.device)
+    targets = spline.interpolate(planner.clip(on_device + planner.sample(on_device)), planner.W)
     device = backend.device
     for _ in range(warmup):
         planner.plan(state, mean, cost)
