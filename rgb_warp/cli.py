@@ -10,7 +10,6 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 import argparse  # noqa: E402
 import json
 import sys
-import time
 from datetime import datetime
 from pathlib import Path
 

@@ -14,7 +14,8 @@ from rgb_warp.costs import TaskCost
 from rgb_warp.experiments import Experiment
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
-from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
+from rgb_warp.robot import (FAST_TIMESTEP, PlannerModelOptions, RobotInfo, build_model, build_planner_model,
+                            robot_info)
 
 BACKENDS = ("auto", "mujoco", "warp")
 MODES = ("sync", "async")
@@ -49,7 +50,7 @@ def planner_options(kind: str = "full", timestep: float | None = None, backend: 
     elif kind == "lean":
         options = PlannerModelOptions.lean(timestep)
     elif kind == "fast":
-        options = PlannerModelOptions.fast(timestep or 0.005)
+        options = PlannerModelOptions.fast(timestep or FAST_TIMESTEP)
     else:
         raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
     return replace(options, **{k: v for k, v in overrides.items() if v is not None})

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import platform
-import statistics
 import time
 from dataclasses import replace
 
@@ -43,6 +42,13 @@ def _stats(samples_s: list[float]) -> dict:
             "std_ms": float(ms.std()), "n": int(ms.size)}
 
 
+def noisy_targets(planner: KnotMPPI, mean_knots: torch.Tensor) -> torch.Tensor:
+    """Dense targets [N, T, J] like a plan's rollouts execute: bare-physics timings use the same kind of noise
+    as the plans (noise makes the solver work harder)."""
+    mean = mean_knots.to(planner.device)
+    return spline.interpolate(planner.clip(mean + planner.sample(mean)), planner.W)
+
+
 def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, warmup: int,
                 config: MPPIConfig | None = None, capture_plan: bool = True, **warp_options) -> dict:
     base = config or MPPIConfig()
@@ -55,9 +61,7 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     start = torch.as_tensor(state.qpos, dtype=torch.float32, device=backend.device)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
     cost = lambda r: cost_spec(r, start)
-    # bare physics gets the same kind of noisy targets as the plans (noise makes the solver work harder)
-    on_device = mean.to(backend.device)
-    targets = spline.interpolate(planner.clip(on_device + planner.sample(on_device)), planner.W)
+    targets = noisy_targets(planner, mean)
     device = backend.device
     for _ in range(warmup):
         planner.plan(state, mean, cost)
@@ -105,17 +109,18 @@ LEVERS: dict[str, tuple[PlannerModelOptions, dict]] = {
     "foot-floor pairs only": (PlannerModelOptions(geom_contacts=False), {}),
     "Newton 4 it, ls 10": (PlannerModelOptions(iterations=4, ls_iterations=10), {}),
     "dt 0.004": (PlannerModelOptions(timestep=0.004), {}),
+    "full, dense Jacobian": (PlannerModelOptions(jacobian="dense"), {}),
     "lean": (PlannerModelOptions.lean(), {}),
     "lean, dt 0.004": (PlannerModelOptions.lean(0.004), {}),
-    "fast (lean, pairs only, dt 0.004)": (PlannerModelOptions.fast(0.004), {}),
-    "fast, fixed iterations": (PlannerModelOptions.fast(0.004), {"solver_early_exit": False}),
-    "fast, dt 0.005": (PlannerModelOptions.fast(0.005), {}),  # the preset's default since 2026-12-13
-    "fast, implicitfast": (replace(PlannerModelOptions.fast(0.004), integrator="implicitfast"), {}),
-    "full, dense Jacobian": (PlannerModelOptions(jacobian="dense"), {}),
-    "fast, dense Jacobian": (replace(PlannerModelOptions.fast(0.004), jacobian="dense"), {}),
-    "fast, dense, dt 0.005": (replace(PlannerModelOptions.fast(0.005), jacobian="dense"), {}),
-    "fast, dt 0.005, fixed iterations": (PlannerModelOptions.fast(0.005), {"solver_early_exit": False}),
-    "fast, dt 0.005, Newton 2 it.": (replace(PlannerModelOptions.fast(0.005), iterations=2), {}),
+    "lean, pairs only, dt 0.004": (PlannerModelOptions.fast(0.004), {}),
+    "lean, pairs only, dt 0.004, fixed iterations": (PlannerModelOptions.fast(0.004), {"solver_early_exit": False}),
+    "lean, pairs only, dt 0.004, implicitfast": (replace(PlannerModelOptions.fast(0.004), integrator="implicitfast"),
+                                                  {}),
+    "lean, pairs only, dt 0.004, dense Jacobian": (replace(PlannerModelOptions.fast(0.004), jacobian="dense"), {}),
+    "fast (lean, pairs only, dt 0.005)": (PlannerModelOptions.fast(), {}),
+    "fast, dense Jacobian": (replace(PlannerModelOptions.fast(), jacobian="dense"), {}),
+    "fast, fixed iterations": (PlannerModelOptions.fast(), {"solver_early_exit": False}),
+    "fast, Newton 2 it.": (replace(PlannerModelOptions.fast(), iterations=2), {}),
 }
 
 
@@ -142,11 +147,11 @@ def kernel_breakdown(setup: Setup, num_samples: int = 128, top: int = 25) -> dic
 
     config = MPPIConfig(num_samples=num_samples)
     backend = make_backend("warp", setup.planner_model, config)
+    planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
+                       capture_plan=False)
+    mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
+    targets = noisy_targets(planner, mean)
     backend.load_state(walking_state(setup))
-    mean = torch.tensor(setup.info.q_default, dtype=torch.float32, device=backend.device)
-    g = torch.Generator(device=backend.device).manual_seed(0)
-    noise = config.sigma * torch.randn((num_samples, 1, mean.numel()), generator=g, device=backend.device)
-    targets = (mean + noise).expand(-1, backend.horizon_steps, -1).contiguous()
     backend.run_loaded(targets, replay=False)
     wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
     backend.run_loaded(targets, replay=False)

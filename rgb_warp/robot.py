@@ -95,6 +95,9 @@ def build_model(kp=None, kd=None, visual: bool = False, assets: Assets | None = 
     return load_spec(kp, kd, visual, assets).compile()
 
 
+FAST_TIMESTEP = 0.005  # [s] the fast planner model's rollout step: 4 steps over the paper's 0.02 s horizon
+
+
 @dataclass(frozen=True)
 class PlannerModelOptions:
     """How the planner's model may differ from the world's (MPC practice; the world stays the full model)."""
@@ -112,7 +115,7 @@ class PlannerModelOptions:
     sensors: bool = False  # the planner reads qpos/qvel only; the G1's accelerometer costs an extra RNE pass
 
     @classmethod
-    def fast(cls, timestep: float | None = 0.005) -> "PlannerModelOptions":
+    def fast(cls, timestep: float = FAST_TIMESTEP) -> "PlannerModelOptions":
         """Lean, only the foot-floor contact pairs, 4 steps of 0.005 s: the GPU planner's model (README, "Planner
         speed on a GPU": 2.9x faster than full on an H100 at N 128, with task metrics at least as good)."""
         return replace(cls.lean(timestep), geom_contacts=False)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from rgb_warp.controller import RLController
-from rgb_warp.robot import build_model, robot_info, standing_state
+from rgb_warp.robot import build_model, standing_state
 
 
 def test_planner_model_has_no_visual_geoms(model, assets):
