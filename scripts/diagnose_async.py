@@ -8,6 +8,7 @@ throttling counters before and after.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import threading
 import time
@@ -65,6 +66,16 @@ def main() -> None:
             time.sleep(0.001)
             times["gil probe"].append(time.perf_counter() - start - 0.001)
 
+    gc_start = []
+
+    def gc_timer(phase, info):
+        # a full collection walks every Python object and holds the GIL throughout
+        if phase == "start":
+            gc_start.append(time.perf_counter())
+        elif gc_start:
+            times.setdefault(f"gc gen {info['generation']}", []).append(time.perf_counter() - gc_start.pop())
+
+    gc.callbacks.append(gc_timer)
     threading.Thread(target=probe, daemon=True).start()
     print(f"{args}; torch threads {torch.get_num_threads()}, CPUs {len(os.sched_getaffinity(0))}")
     print("before:", cgroup_cpu())
