@@ -139,7 +139,8 @@ def profile_levers(samples: list[int], plans: int, warmup: int, policy: str = "f
         for n in samples:
             row = {"lever": name, **profile_one(setup, "warp", n, plans, warmup, **warp_options)}
             rows.append(row)
-            print(f"{name:>36} N={n:>5}  plan {row['plan']['median_ms']:7.2f} ms (p95 {row['plan']['p95_ms']:.2f})"
+            print(f"{name:>36} N={n:>5}  plan {row['plan']['median_ms']:7.2f} ms (mean {row['plan']['mean_ms']:.2f},"
+                  f" p95 {row['plan']['p95_ms']:.2f})"
                   f"  physics {row['physics']['median_ms']:7.2f} ms  T={row['horizon_steps']}"
                   f"  niter {row.get('solver_niter_mean', float('nan')):.1f}/{row.get('solver_niter_max', -1)}"
                   f"  graph={row['graph']}", flush=True)
