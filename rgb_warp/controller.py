@@ -1,6 +1,7 @@
 """Controllers the loop can run: the pure RL prior, and (see RLGuidedMPPI) the prior refined by MPPI."""
 from __future__ import annotations
 
+import gc
 import sys
 import threading
 import time
@@ -181,6 +182,11 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
         # that runs Python without releasing it can hold the other one up for longer than a world step
         self._switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+        # with torch, MuJoCo and Warp loaded a full garbage collection walks ~700k objects (measured 190 ms on
+        # the 2-core CI CPU) while holding the GIL; the setup's objects outlive the episode, so move them out of
+        # the collector's sight for the episode (collections then see only what the episode allocates)
+        gc.collect()
+        gc.freeze()
         for k, planner in enumerate(self._planners):
             thread = threading.Thread(target=self._work, args=(planner,), name=f"rgb-planner-{k}", daemon=True)
             thread.start()
@@ -264,3 +270,4 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
                 thread.join(timeout=5.0)
             self._threads = []
             sys.setswitchinterval(self._switch_interval)
+            gc.unfreeze()
