@@ -61,6 +61,7 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     levers4) timeout 300 python $REPO/scripts/profile_throughput.py --levers "fast (lean, pairs only, dt 0.005)" "fast, not pruned" "fast, dt 0.01" "full, sensors on (before)" --samples 128 1024 8192 --plans 50 --warmup 3 --json $OUT/levers4.json > $OUT/levers4.log 2>&1; grep -E "N=|WARN|Error" $OUT/levers4.log ;;
     main2) timeout 330 python $REPO/scripts/run_warp.py --no-progress --seed 0 1 --out $OUT/main2 > $OUT/main2.log 2>&1; grep -vE "^\[|^  note" $OUT/main2.log | grep -vE "^$" | head -90 ;;
     diag1) timeout 120 python $REPO/scripts/diagnose_async.py --backend warp -N 128 --planner-dt 0.005 --threads 1 2>&1 | tail -18 ;;
+    before_after) timeout 200 python $REPO/scripts/profile_throughput.py --levers "full, sensors on (before)" "fast (lean, pairs only, dt 0.005)" --samples 128 1024 8192 --plans 50 --warmup 3 --json $OUT/before_after.json > $OUT/before_after.log 2>&1; grep -E "N=|WARN|Error" $OUT/before_after.log ;;
     *) echo "unknown step $step" ;;
   esac
 done
