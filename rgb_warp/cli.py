@@ -81,6 +81,18 @@ def positive(kind):
     return parse
 
 
+def planner_threads_arg(text):
+    return text if text == "auto" else positive(int)(text)
+
+
+def resolve_planner_threads(threads, backend: str, mode: str) -> int:
+    """auto: two planners where they pay (measured on an H100: one fast planner 250 Hz, two 450 Hz; on a CPU
+    the physics already uses every core)."""
+    if threads != "auto":
+        return threads
+    return 2 if backend == "warp" and mode == "async" and torch.cuda.is_available() else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description="RL-guided whole-body MPPI (RGB) on the Unitree G1.")
     p.add_argument("--experiment", default="all", choices=sorted(EXPERIMENTS) + ["all"],
@@ -114,9 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner-jacobian", choices=sorted(JACOBIANS), help="override the planner model's Jacobian layout")
     p.add_argument("--planner-dt", type=positive(float), help="rollout timestep [s] (default: the world's 0.002)")
     p.add_argument("--replan-rate", type=positive(float), default=280.0, help="sync mode: plans per simulated s")
-    p.add_argument("--planner-threads", type=positive(int), default=1,
+    p.add_argument("--planner-threads", type=planner_threads_arg, default="auto",
                    help="async mode: planners in their own threads (and CUDA streams), staggered; each plan keeps "
-                        "one planner's latency, the update rate grows")
+                        "one planner's latency, the update rate grows. auto (default): 2 for the Warp backend on a"
+                        " GPU in async mode, else 1")
     p.add_argument("--no-warm-start", action="store_true", help="start every plan from the prior's target")
     p.add_argument("--out", type=Path, help="output folder (default results/<date-time>)")
     p.add_argument("--json", type=Path, help="also write the metrics JSON here")
@@ -259,6 +272,7 @@ def main(argv=None) -> int:
         config = mppi_config(args, 0)
         args.backend = resolve_backend(args.backend)
         args.mode = resolve_mode(args.mode, args.backend)
+        args.planner_threads = resolve_planner_threads(args.planner_threads, args.backend, args.mode)
         if args.planner_threads > 1 and args.mode != "async":
             raise ValueError(f"--planner-threads {args.planner_threads} needs --mode async (mode is {args.mode})")
         if args.backend == "warp":

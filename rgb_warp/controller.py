@@ -182,6 +182,11 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
         # that runs Python without releasing it can hold the other one up for longer than a world step
         self._switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+        # one torch CPU thread: the host-side torch work here is batch-1 (the world's prior) or tiny (the plan's
+        # table); with the 16-core GPU machine's default of 16 threads the world's prior forward took 2.2 ms
+        # median, 19 ms p95 beside a planner thread, and the world stalled up to 28 ms (H100, 2026-12-14)
+        self._torch_threads = torch.get_num_threads()
+        torch.set_num_threads(1)
         # with torch, MuJoCo and Warp loaded a full garbage collection walks ~700k objects (measured 190 ms on
         # the 2-core CI CPU) while holding the GIL; the setup's objects outlive the episode, so move them out of
         # the collector's sight for the episode (collections then see only what the episode allocates)
@@ -270,4 +275,5 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
                 thread.join(timeout=5.0)
             self._threads = []
             sys.setswitchinterval(self._switch_interval)
+            torch.set_num_threads(self._torch_threads)
             gc.unfreeze()

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from rgb_warp.cli import main
+from rgb_warp.cli import main, resolve_planner_threads
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -67,3 +67,9 @@ def test_quick_smoke_run_writes_results_and_plots(tmp_path):
     for name in ("straight_walk.png", "squat.png"):
         png = tmp_path / name
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_planner_threads_auto_is_one_off_the_gpu():
+    assert resolve_planner_threads("auto", "mujoco", "async") == 1
+    assert resolve_planner_threads("auto", "warp", "sync") == 1
+    assert resolve_planner_threads(3, "mujoco", "async") == 3

@@ -1,4 +1,5 @@
 """Short closed loops in plain MuJoCo: determinism, pure-RL equivalence, and RGB steering where RL drifts."""
+import gc
 import math
 import sys
 
@@ -58,13 +59,31 @@ def test_rgb_steers_back_where_rl_drifts(setup):
 
 
 def test_async_mode_plans_beside_a_real_time_world(setup):
-    switch_interval = sys.getswitchinterval()
+    switch_interval, torch_threads = sys.getswitchinterval(), torch.get_num_threads()
     ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
     traj = run_episode(setup.world, ctrl, 0.5, seed=0, realtime=True)
     assert ctrl.planner.stats.plans > 3 and len(ctrl.staleness) > 0
     assert traj.real_time_factor < 1.2  # paced by the wall clock, not faster
     assert ctrl._threads == []  # the loop closed the planner thread
     assert sys.getswitchinterval() == switch_interval  # and gave the GIL switch interval back
+    assert torch.get_num_threads() == torch_threads  # and torch's CPU threads
+    assert gc.get_freeze_count() == 0  # and the frozen setup objects
+
+
+def test_async_episode_runs_torch_on_one_cpu_thread(setup):
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco", mode="async")
+    data = mujoco.MjData(setup.world)
+    mujoco.mj_resetData(setup.world, data)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        ctrl.reset(data)
+        assert torch.get_num_threads() == 1 and gc.get_freeze_count() > 0
+        ctrl.close()
+        assert torch.get_num_threads() == 2 and gc.get_freeze_count() == 0
+    finally:
+        ctrl.close()
+        torch.set_num_threads(before)
 
 
 def test_async_planner_failure_is_raised(setup):
