@@ -64,7 +64,8 @@ def main() -> None:
         while not stop.is_set():
             start = time.perf_counter()
             time.sleep(0.001)
-            times["gil probe"].append(time.perf_counter() - start - 0.001)
+            if times["world act"]:  # from the world's first step on (not the episode's set-up)
+                times["gil probe"].append(time.perf_counter() - start - 0.001)
 
     gc_start = []
 
@@ -73,7 +74,9 @@ def main() -> None:
         if phase == "start":
             gc_start.append(time.perf_counter())
         elif gc_start:
-            times.setdefault(f"gc gen {info['generation']}", []).append(time.perf_counter() - gc_start.pop())
+            elapsed = time.perf_counter() - gc_start.pop()
+            if times["world act"]:  # not the episode's own collection before it starts (then it freezes the setup)
+                times.setdefault(f"gc gen {info['generation']}", []).append(elapsed)
 
     gc.callbacks.append(gc_timer)
     threading.Thread(target=probe, daemon=True).start()
