@@ -4,9 +4,9 @@
 # carries .device/part2, .device_assets and this script and runs e.g.
 #   bash scripts/device_session.sh profile main parity
 # A fresh machine compiles MuJoCo Warp's CUDA kernels first (~2 min per planner model): budget for it.
-# Next session's plan (issues 5, 6): build the kernel cache here (scripts/build_cuda_kernel_cache.py), stage, then
-# `bash scripts/device_session.sh kernel_cache diag levers_new graphed` (~7 min),
-# then, if the machine is still warm, `main3`.
+# With the kernel cache (scripts/build_cuda_kernel_cache.py, into .device_assets/) `before_after main diag1` took
+# ~2.5 min on an H100 (2026-12-14). Still owed there: the defaults' in-process torch-thread setting (`main3`),
+# `graphed`, and `levers_new` after pruning.
 # The machine has no Warp CPU compiler: run only CUDA tests there (-k "cuda or graphed").
 # It installs the carried packages and the project, then runs the named steps; logs and results go to $OUT.
 source /tmp/devpkg/install.sh 2>/dev/null || source .device/part2/install.sh || exit 1
