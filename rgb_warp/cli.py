@@ -90,7 +90,11 @@ def resolve_planner_threads(threads, backend: str, mode: str) -> int:
     the physics already uses every core)."""
     if threads != "auto":
         return threads
-    return 2 if backend == "warp" and mode == "async" and torch.cuda.is_available() else 1
+    return 2 if mode == "async" and _warp_on_gpu(backend) else 1
+
+
+def _warp_on_gpu(backend: str) -> bool:
+    return backend == "warp" and torch.cuda.is_available()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -161,7 +165,7 @@ def mppi_config(args, seed: int) -> MPPIConfig:
 def resolve_mode(mode: str, backend: str) -> str:
     if mode != "auto":
         return mode
-    return "async" if backend == "warp" and torch.cuda.is_available() else "sync"
+    return "async" if _warp_on_gpu(backend) else "sync"
 
 
 def run_one(setup, experiment, kind, args, seed):

@@ -5,7 +5,7 @@ import gc
 import sys
 import threading
 import time
-from contextlib import nullcontext
+from contextlib import ExitStack, contextmanager, nullcontext
 
 import mujoco
 import numpy as np
@@ -135,6 +135,30 @@ class RLGuidedMPPI:
 GIL_SWITCH_INTERVAL = 2e-4  # s, while an asynchronous episode runs (CPython's default: 5e-3)
 
 
+@contextmanager
+def _real_time_process():
+    """Process-wide settings while a real-time world and planner threads share this process, undone on exit."""
+    switch_interval, torch_threads = sys.getswitchinterval(), torch.get_num_threads()
+    # the world (500 Hz) and the planners share the GIL: at CPython's default 5 ms switch interval a thread
+    # that runs Python without releasing it can hold the other one up for longer than a world step
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+    # one torch CPU thread: the host-side torch work here is batch-1 (the world's prior) or tiny (the plan's
+    # table); with the 16-core GPU machine's default of 16 threads the world's prior forward took 2.2 ms
+    # median, 19 ms p95 beside a planner thread, and the world stalled up to 28 ms (H100, 2026-12-14)
+    torch.set_num_threads(1)
+    # with torch, MuJoCo and Warp loaded a full garbage collection walks ~700k objects (measured 190 ms on
+    # the 2-core CI CPU) while holding the GIL; the setup's objects outlive the episode, so move them out of
+    # the collector's sight for the episode (collections then see only what the episode allocates)
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(switch_interval)
+        torch.set_num_threads(torch_threads)
+        gc.unfreeze()
+
+
 class AsyncRLGuidedMPPI(RLGuidedMPPI):
     """RGB as in the paper's implementation: the planner runs in its own thread, always from the latest
     world state; each finished plan is applied at once, evaluated at the current time, as a correction on
@@ -178,20 +202,8 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
         if self.cost.empty:
             return
         self._prime(SimState.from_data(data))
-        # the world (500 Hz) and the planners share the GIL: at CPython's default 5 ms switch interval a thread
-        # that runs Python without releasing it can hold the other one up for longer than a world step
-        self._switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL)
-        # one torch CPU thread: the host-side torch work here is batch-1 (the world's prior) or tiny (the plan's
-        # table); with the 16-core GPU machine's default of 16 threads the world's prior forward took 2.2 ms
-        # median, 19 ms p95 beside a planner thread, and the world stalled up to 28 ms (H100, 2026-12-14)
-        self._torch_threads = torch.get_num_threads()
-        torch.set_num_threads(1)
-        # with torch, MuJoCo and Warp loaded a full garbage collection walks ~700k objects (measured 190 ms on
-        # the 2-core CI CPU) while holding the GIL; the setup's objects outlive the episode, so move them out of
-        # the collector's sight for the episode (collections then see only what the episode allocates)
-        gc.collect()
-        gc.freeze()
+        self._process_settings = ExitStack()  # undone in close()
+        self._process_settings.enter_context(_real_time_process())
         for k, planner in enumerate(self._planners):
             thread = threading.Thread(target=self._work, args=(planner,), name=f"rgb-planner-{k}", daemon=True)
             thread.start()
@@ -274,6 +286,4 @@ class AsyncRLGuidedMPPI(RLGuidedMPPI):
             for thread in threads:
                 thread.join(timeout=5.0)
             self._threads = []
-            sys.setswitchinterval(self._switch_interval)
-            torch.set_num_threads(self._torch_threads)
-            gc.unfreeze()
+            self._process_settings.close()
