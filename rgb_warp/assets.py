@@ -8,7 +8,6 @@ the members we need extracted. A local copy with the same layout can be pointed 
 from __future__ import annotations
 
 import hashlib
-from importlib import resources
 import json
 import os
 import subprocess
@@ -16,6 +15,7 @@ import sys
 import tempfile
 import zipfile
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 ENV_ROOT = "RGB_WARP_ASSETS"

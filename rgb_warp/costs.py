@@ -1,23 +1,43 @@
 """Weighted cost terms over batched rollouts, composed at run time.
 
-A term is ``fn(rollout, start, **params) -> [N, T]`` (running cost per step) registered by name; a TaskCost sums
-weight * term over steps (and optional terminal terms on the last state). No term: pure RL.
-``start`` is the episode's initial qpos (torch [nq]), e.g. the lateral reference of the straight walk.
+A term is ``fn(rollout, ctx, **params) -> [N, T]`` (running cost per step), registered by name. ``ctx`` is a
+CostContext: what a term may read besides the rollout (the episode's start, the prior's command and targets,
+the PD gains and effort limits). A parameter without a default is required: a task that leaves it out is refused
+when its TaskCost is built, as is a parameter the term does not take. A parameter given as a PiecewiseLinear is a
+time-varying reference: it is evaluated at the rollout's times ([T]) before the term sees it.
+A TaskCost sums weight x term over steps (or takes the last step of a terminal term). No term: pure RL.
 """
 from __future__ import annotations
 
-import functools
 import inspect
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import torch
 
 from rgb_warp.backends.base import Rollout
+from rgb_warp.schedules import PiecewiseLinear
 
 CostFn = Callable[..., torch.Tensor]
 COST_TERMS: dict[str, CostFn] = {}
+COST_STEP = 0.002  # [s] running costs are per this much horizon (see TaskCost.__call__)
+
+
+@dataclass
+class CostContext:
+    """Inputs of a cost term besides the rollout, on the planner's device (refreshed by the planner each plan).
+
+    start_qpos: [nq] the episode's initial state (e.g. the straight walk's lateral reference);
+    command: [3] the (vx, vy, wz) the prior was given for this plan; prior_targets: [T, J] the prior's
+    (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits."""
+
+    start_qpos: torch.Tensor
+    command: torch.Tensor
+    prior_targets: torch.Tensor
+    kp: torch.Tensor
+    kd: torch.Tensor
+    effort_limit: torch.Tensor
 
 
 def register(name: str):
@@ -26,6 +46,13 @@ def register(name: str):
         return fn
 
     return decorator
+
+
+def term_parameters(name: str) -> tuple[frozenset[str], frozenset[str]]:
+    """(required, optional) parameter names of a registered term (its keywords after rollout and ctx)."""
+    params = list(inspect.signature(COST_TERMS[name]).parameters.values())[2:]
+    required = frozenset(p.name for p in params if p.default is inspect.Parameter.empty)
+    return required, frozenset(p.name for p in params) - required
 
 
 def wrap_angle(x: torch.Tensor) -> torch.Tensor:
@@ -37,57 +64,50 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
     return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-COST_STEP = 0.002  # [s] running costs are per this much horizon (see TaskCost.__call__)
-
-
 @register("lateral_position")
-def lateral_position(rollout: Rollout, start: torch.Tensor, y_des: float | None = None) -> torch.Tensor:
+def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Tensor:
     """(y - y_des)^2; y_des defaults to the episode's start y."""
-    ref = start[1] if y_des is None else y_des
+    ref = ctx.start_qpos[1] if y_des is None else y_des
     return (rollout.qpos[..., 1] - ref) ** 2
 
 
 @register("heading")
-def heading(rollout: Rollout, start: torch.Tensor, yaw_des: float = 0.0) -> torch.Tensor:
+def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0) -> torch.Tensor:
     """wrap(yaw - yaw_des)^2."""
     return wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2
 
 
 @register("base_height")
-def base_height(rollout: Rollout, start: torch.Tensor, reference=None) -> torch.Tensor:
-    """(z - z_des(t))^2 with z_des a function of absolute simulated time (e.g. experiments.PiecewiseLinear)."""
-    if reference is None:
-        raise ValueError("base_height needs a reference z_des(t)")
-    z_des = reference(rollout.time).to(rollout.qpos.dtype)
+def base_height(rollout: Rollout, ctx: CostContext, z_des) -> torch.Tensor:
+    """(z - z_des)^2; z_des a number or a reference over time (PiecewiseLinear)."""
     return (rollout.qpos[..., 2] - z_des) ** 2
 
 
 @register("velocity_tracking")
-def velocity_tracking(rollout: Rollout, start: torch.Tensor, command=(0.0, 0.0, 0.0)) -> torch.Tensor:
-    """||v_xy (heading frame) - (vx, vy)_cmd||^2: the command the prior was given, tracked by the planner."""
+def velocity_tracking(rollout: Rollout, ctx: CostContext, command=None) -> torch.Tensor:
+    """||v_xy (heading frame) - (vx, vy)||^2; (vx, vy) defaults to the command the prior was given."""
+    target = ctx.command if command is None else command
     yaw = base_yaw(rollout.qpos)
     c, s = torch.cos(yaw), torch.sin(yaw)
     vx, vy = rollout.qvel[..., 0], rollout.qvel[..., 1]
     forward, lateral = c * vx + s * vy, -s * vx + c * vy
-    return (forward - command[0]) ** 2 + (lateral - command[1]) ** 2
+    return (forward - target[0]) ** 2 + (lateral - target[1]) ** 2
 
 
 @register("prior_distance")
-def prior_distance(rollout: Rollout, start: torch.Tensor, prior_targets: torch.Tensor | None = None) -> torch.Tensor:
-    """||u - u_prior||^2: keeps samples near the RL prior's targets (needs the planner to pass prior_targets)."""
-    if prior_targets is None:
-        return torch.zeros(rollout.qpos.shape[:2], device=rollout.qpos.device)
-    return ((rollout.targets - prior_targets) ** 2).sum(-1)
+def prior_distance(rollout: Rollout, ctx: CostContext) -> torch.Tensor:
+    """||u - u_prior||^2 over the joints: keeps samples near the RL prior's targets."""
+    return ((rollout.targets - ctx.prior_targets) ** 2).sum(-1)
 
 
 @register("torque_limit")
-def torque_limit(rollout: Rollout, start: torch.Tensor, kp=None, kd=None, limit=None, margin: float = 0.9):
-    """Squared excess of the PD torque over margin x effort limit, summed over joints.
-    kp, kd, limit: [J] tensors on the rollout's device (the factory passes the policy's gains)."""
-    q_prev = torch.cat([rollout.qpos0[None, None, 7:].expand(rollout.qpos.shape[0], 1, -1), rollout.qpos[:, :-1, 7:]], 1)
-    v_prev = torch.cat([rollout.qvel0[None, None, 6:].expand(rollout.qvel.shape[0], 1, -1), rollout.qvel[:, :-1, 6:]], 1)
-    tau = kp * (rollout.targets - q_prev) - kd * v_prev
-    return (torch.relu(tau.abs() - margin * limit) ** 2).sum(-1)
+def torque_limit(rollout: Rollout, ctx: CostContext, margin=0.9) -> torch.Tensor:
+    """Squared excess of the PD torque over margin x effort limit, summed over joints."""
+    N = rollout.qpos.shape[0]
+    q_prev = torch.cat([rollout.qpos0[None, None, 7:].expand(N, 1, -1), rollout.qpos[:, :-1, 7:]], 1)
+    v_prev = torch.cat([rollout.qvel0[None, None, 6:].expand(N, 1, -1), rollout.qvel[:, :-1, 6:]], 1)
+    tau = ctx.kp * (rollout.targets - q_prev) - ctx.kd * v_prev
+    return (torch.relu(tau.abs() - margin * ctx.effort_limit) ** 2).sum(-1)
 
 
 @dataclass
@@ -102,6 +122,19 @@ class CostTerm:
             raise ValueError(f"unknown cost term {self.name!r}; registered: {sorted(COST_TERMS)}")
         if not math.isfinite(self.weight) or self.weight < 0:
             raise ValueError(f"cost term {self.name!r}: weight must be finite and >= 0, got {self.weight}")
+        required, optional = term_parameters(self.name)
+        unknown = set(self.params) - required - optional
+        if unknown:
+            raise ValueError(f"cost term {self.name!r} has no parameter {sorted(unknown)}; it takes "
+                             f"{sorted(required | optional) or 'none'}")
+        missing = required - set(self.params)
+        if missing:
+            raise ValueError(f"cost term {self.name!r} needs parameter(s) {sorted(missing)}")
+
+    def evaluate(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
+        """[N, T] per-step cost, time-varying parameters evaluated at the rollout's times."""
+        params = {k: v(rollout.time) if isinstance(v, PiecewiseLinear) else v for k, v in self.params.items()}
+        return COST_TERMS[self.name](rollout, ctx, **params)
 
 
 @dataclass
@@ -109,12 +142,14 @@ class TaskCost:
     terms: list[CostTerm] = field(default_factory=list)
 
     @classmethod
-    def from_spec(cls, spec: dict) -> "TaskCost":
+    def from_spec(cls, spec: dict) -> TaskCost:
         """{"name": weight} or {"name": {"weight": w, "terminal": bool, ...params}}."""
         terms = []
         for name, value in spec.items():
             if isinstance(value, dict):
                 value = dict(value)
+                if "weight" not in value:
+                    raise ValueError(f"cost term {name!r}: a dict spec needs a 'weight'")
                 weight = float(value.pop("weight"))
                 terminal = bool(value.pop("terminal", False))
                 terms.append(CostTerm(name, weight, value, terminal))
@@ -126,7 +161,7 @@ class TaskCost:
     def empty(self) -> bool:
         return not any(t.weight > 0 for t in self.terms)
 
-    def __call__(self, rollout: Rollout, start: torch.Tensor, **extra) -> torch.Tensor:
+    def __call__(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
         """Total cost S [N]: running terms summed over steps, terminal terms on the last state.
 
         A running term counts per COST_STEP of horizon (the paper's 0.002 s physics step): a coarser rollout
@@ -136,13 +171,6 @@ class TaskCost:
         for term in self.terms:
             if term.weight == 0:
                 continue
-            kwargs = {**{k: v for k, v in extra.items() if k in _accepts(term.name)}, **term.params}
-            per_step = COST_TERMS[term.name](rollout, start, **kwargs)
+            per_step = term.evaluate(rollout, ctx)
             total = total + term.weight * (per_step[:, -1] if term.terminal else step_weight * per_step.sum(dim=1))
         return total
-
-
-@functools.lru_cache(maxsize=None)
-def _accepts(name: str) -> frozenset[str]:
-    """Keyword parameters of a registered term (cached: the cost runs on every plan)."""
-    return frozenset(inspect.signature(COST_TERMS[name]).parameters) - {"rollout", "start"}

@@ -1,25 +1,19 @@
-"""Build the pieces of one run (policy, models, backend, planner, controller) from plain options."""
+"""Build the pieces of one run (policy, models, backend, planners, controller) from the config tree."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
 import mujoco
-import numpy as np
 import torch
 
 from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
-from rgb_warp.controller import AsyncRLGuidedMPPI, RLController, RLGuidedMPPI
-from rgb_warp.costs import TaskCost
-from rgb_warp.experiments import Experiment
-from rgb_warp.mppi import KnotMPPI, MPPIConfig
+from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, resolve_loop
+from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
+from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
-from rgb_warp.robot import (FAST_TIMESTEP, PlannerModelOptions, RobotInfo, build_model, build_planner_model,
-                            robot_info)
-
-BACKENDS = ("auto", "mujoco", "warp")
-MODES = ("sync", "async")
-PLANNER_MODELS = ("auto", "full", "lean", "fast")
+from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
+from rgb_warp.tasks import Task
 
 
 @dataclass
@@ -29,31 +23,21 @@ class Setup:
     world: mujoco.MjModel
     planner_model: mujoco.MjModel
     info: RobotInfo
-    _visual_world: mujoco.MjModel | None = None
+    visual: mujoco.MjModel | None = None  # the world with meshes, built on first use (only rendering needs it)
 
     def visual_world(self) -> mujoco.MjModel:
-        """The world model with meshes, built on first use (only rendering needs it)."""
-        if self._visual_world is None:
-            self._visual_world = build_model(self.policy.meta.kp, self.policy.meta.kd, visual=True,
-                                             assets=ensure_assets(self.assets.root, meshes=True))
-        return self._visual_world
+        if self.visual is None:
+            self.visual = build_model(self.policy.meta.kp, self.policy.meta.kd, visual=True,
+                                      assets=ensure_assets(self.assets.root, meshes=True))
+        return self.visual
+
+    def gains(self) -> Gains:
+        return Gains(self.policy.meta.kp, self.policy.meta.kd, self.info.effort_limit)
 
 
 def planner_options(kind: str = "full", timestep: float | None = None, **overrides) -> PlannerModelOptions:
-    """The planner model's options by preset name; 'auto' is the recommended one, 'fast' (README, "Task quality of
-    the planner models": it tracks better than 'full' on both backends, at a third of the GPU latency).
-    ``overrides``: PlannerModelOptions fields (None values are ignored)."""
-    if kind == "auto":
-        kind = "fast"
-    if kind == "full":
-        options = PlannerModelOptions(timestep=timestep)
-    elif kind == "lean":
-        options = PlannerModelOptions.lean(timestep)
-    elif kind == "fast":
-        options = PlannerModelOptions.fast(timestep or FAST_TIMESTEP)
-    else:
-        raise ValueError(f"unknown planner model {kind!r}; choose from {PLANNER_MODELS}")
-    return replace(options, **{k: v for k, v in overrides.items() if v is not None})
+    """The planner model's options by preset name (see PlannerModelConfig)."""
+    return PlannerModelConfig(kind, timestep, overrides.get("integrator"), overrides.get("jacobian")).options()
 
 
 def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu",
@@ -66,14 +50,6 @@ def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: st
     # the planner's model: the world's physics without visual geoms, unless simplified on purpose
     planner_model = build_planner_model(pol.meta.kp, pol.meta.kd, planner, assets=assets)
     return Setup(assets, pol, world, planner_model, info)
-
-
-def resolve_backend(name: str) -> str:
-    if name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r}; choose from {BACKENDS}")
-    if name == "auto":
-        return "warp" if torch.cuda.is_available() else "mujoco"
-    return name
 
 
 def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: str | None = None,
@@ -90,100 +66,27 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
     return WarpBackend(model, config.num_samples, steps, device=device, **warp_options)
 
 
-def make_controller(
-    setup: Setup,
-    experiment: Experiment,
-    kind: str,
-    config: MPPIConfig | None = None,
-    backend: str = "auto",
-    replan_rate: float = 280.0,
-    warm_start: bool = True,
-    mode: str = "sync",
-    planner_threads: int = 1,
-):
-    """``planner_threads``: async mode only, that many planners (each its own backend) in their own threads."""
+def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "auto", **planner_options) -> KnotMPPI:
+    rollout_backend = make_backend(backend, setup.planner_model, config)
+    return KnotMPPI(config, rollout_backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
+                    task.cost(), setup.gains(), **planner_options)
+
+
+def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | None = None, backend: str = "auto",
+                    loop: LoopConfig | None = None):
+    """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only)."""
+    prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep)
     if kind == "rl":
-        return RLController(setup.policy, setup.info.q_default, experiment.command, setup.world.opt.timestep)
+        return prior
     if kind != "rgb":
         raise ValueError(f"unknown controller {kind!r}; choose 'rl' or 'rgb'")
-    if mode not in MODES:
-        raise ValueError(f"unknown loop mode {mode!r}; choose from {MODES}")
-    if planner_threads < 1 or (planner_threads > 1 and mode != "async"):
-        raise ValueError(f"planner_threads must be >= 1, and 1 outside async mode; got {planner_threads} in "
-                         f"{mode} mode")
-    config = config or MPPIConfig()
-
-    def make_planner(k: int) -> KnotMPPI:  # k > 0: another planner thread, with its own noise stream
-        cfg = replace(config, seed=config.seed + 7919 * k)
-        return KnotMPPI(cfg, make_backend(backend, setup.planner_model, cfg), setup.info.joint_names,
-                        torch.tensor(setup.info.joint_range))
-
-    planner = make_planner(0)
-    rollout_backend = planner.backend
-    on_device = lambda x: torch.as_tensor(x, dtype=torch.float32, device=rollout_backend.device)
-    extras = {
-        "kp": on_device(setup.policy.meta.kp),
-        "kd": on_device(setup.policy.meta.kd),
-        "limit": on_device(setup.info.effort_limit),
-    }
-    more = {"extra_planners": tuple(make_planner(k) for k in range(1, planner_threads))} if mode == "async" else {}
-    cls = AsyncRLGuidedMPPI if mode == "async" else RLGuidedMPPI
-    return cls(
-        setup.policy,
-        setup.info.q_default,
-        experiment.command,
-        setup.world.opt.timestep,
-        planner,
-        TaskCost.from_spec(experiment.costs),
-        replan_rate=replan_rate,
-        warm_start=warm_start,
-        cost_extras=extras,
-        **more,
-    )
-
-
-def _cycle_metrics(cycles: list[tuple[float, float, float]]) -> dict:
-    """Mean wall time of a planner thread's cycle and of its parts: waiting for a newer world state, the plan
-    (with its warm start), and the host-side rest (correction table, hand-over)."""
-    if not cycles:
-        return {}
-    wait, plan, cycle = (np.array(c) * 1e3 for c in zip(*cycles))
-    return {"planner_cycle_ms_mean": float(cycle.mean()), "planner_wait_ms_mean": float(wait.mean()),
-            "planner_host_ms_mean": float((cycle - wait - plan).mean())}
-
-
-def planner_metrics(controller) -> dict:
-    """Planner figures of an RGB episode (empty for pure RL)."""
-    if not isinstance(controller, RLGuidedMPPI):
-        return {}
-    lat = np.array(controller.plan_latencies) * 1e3
-    stats = controller.planner_stats()
-    extra = {}
-    if isinstance(controller, AsyncRLGuidedMPPI) and len(controller.plan_done_wall) > 1:
-        rates = 1.0 / np.diff(controller.plan_done_wall)
-        stale = np.array(controller.staleness) * 1e3
-        extra = {
-            "update_rate_hz_mean": float(len(controller.plan_done_wall) - 1)
-            / (controller.plan_done_wall[-1] - controller.plan_done_wall[0]),
-            "update_rate_hz_median": float(np.median(rates)),
-            "update_rate_hz_p5": float(np.percentile(rates, 5)),
-            "staleness_ms_mean": float(stale.mean()) if stale.size else float("nan"),
-            "staleness_ms_p95": float(np.percentile(stale, 95)) if stale.size else float("nan"),
-            "stale_fraction": controller.stale_steps / max(1, len(controller.staleness)),
-            "planner_threads": len(controller.planners()),
-            **_cycle_metrics(controller.planner_cycles),
-            "superseded_plans": controller.superseded_plans,
-        }
-    return {
-        **extra,
-        "plans": stats.plans,
-        "plan_latency_ms_mean": float(lat.mean()) if lat.size else float("nan"),
-        "plan_latency_ms_median": float(np.median(lat)) if lat.size else float("nan"),
-        "plan_latency_ms_p95": float(np.percentile(lat, 95)) if lat.size else float("nan"),
-        "ess_median": float(np.median(stats.ess)) if stats.ess else float("nan"),
-        "diverged_rollouts": stats.diverged_rollouts,
-        "all_diverged_events": stats.all_diverged_events,
-        "overflowed_rollouts": stats.overflowed_rollouts,
-        "backend": controller.planner.backend.name,
-        "graph_mode": controller.planner.graph_mode,
-    }
+    backend = resolve_backend(backend)
+    loop = resolve_loop(loop or LoopConfig(), backend)
+    config = planner or MPPIConfig()
+    active = not task.cost().empty
+    if loop.mode == "sync":
+        return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start)
+    # each further planner thread has its own noise stream
+    planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
+                for k in range(loop.planner_threads)]
+    return AsyncRGB(prior, planners, active, loop.warm_start)

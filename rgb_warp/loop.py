@@ -8,12 +8,16 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from rgb_warp.disturbances import Push, PushSchedule
+from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 from rgb_warp.robot import standing_state
 
 FALL_HEIGHT = 0.45  # pelvis below this: the robot fell
 
 
 class Controller(Protocol):
+    """reset at the episode's start, act every physics step; an optional end_episode() is called at its end."""
+
     def reset(self, data: mujoco.MjData) -> None: ...
     def act(self, data: mujoco.MjData) -> np.ndarray: ...
 
@@ -60,12 +64,15 @@ def run_episode(
     progress=None,
     initial: mujoco.MjData | None = None,
     realtime: bool = False,
+    pushes: tuple[Push, ...] = (),
 ) -> Trajectory:
     """Run ``controller`` for ``duration`` s from a seeded standing start, or from a copy of ``initial``.
 
     ``realtime``: the world is paced by the wall clock (asynchronous planning); if the machine cannot keep
     up, the episode runs slower and ``Trajectory.real_time_factor`` (< 1) says by how much.
+    ``pushes``: forces on the robot, applied on the world side only (the controller is not told).
     """
+    push_schedule = PushSchedule(model, pushes, POLICY_DT, GAIT_PERIOD)
     if initial is not None:
         data = mujoco.MjData(model)
         mujoco.mj_copyData(data, model, initial)
@@ -79,11 +86,12 @@ def run_episode(
     wall_start = time.perf_counter()
     t_start = data.time
     try:
-        fall_time = _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress)
+        fall_time = _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress,
+                              push_schedule)
     finally:
-        close = getattr(controller, "close", None)
-        if close is not None:
-            close()
+        end_episode = getattr(controller, "end_episode", None)  # planner threads stop with the episode
+        if end_episode is not None:
+            end_episode()
     wall = time.perf_counter() - wall_start
     qpos = np.array(rec["qpos"])
     return Trajectory(
@@ -102,7 +110,7 @@ def run_episode(
     )
 
 
-def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress):
+def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start, progress, pushes):
     for i in range(steps):
         if realtime:
             lag = (data.time - t_start) - (time.perf_counter() - wall_start)
@@ -118,6 +126,7 @@ def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start
         rec["vel"].append(data.qvel[0:3].copy())
         rec["q_des"].append(np.array(q_des, dtype=float))
         data.ctrl[:] = q_des
+        pushes.apply(data)
         mujoco.mj_step(model, data)
         if not np.all(np.isfinite(data.qpos)):
             raise FloatingPointError(f"world simulation produced a non-finite state at t = {data.time:.3f} s")

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb_warp.experiments import Experiment
+from rgb_warp.controllers import AsyncRGB, RGBController
 from rgb_warp.loop import Trajectory, yaw_of
+from rgb_warp.tasks import Task, reference_at
 
 
 def _rmse(x) -> float:
@@ -28,34 +29,99 @@ def heading_frame_velocity(traj: Trajectory) -> np.ndarray:
     return np.stack([c * vx + s * vy, -s * vx + c * vy], axis=-1)
 
 
-def episode_metrics(traj: Trajectory, experiment: Experiment) -> dict:
+def task_references(traj: Trajectory, task: Task) -> dict[str, np.ndarray]:
+    """The task's references at the trajectory's times: y (lateral_position's y_des, else the start y), yaw
+    (heading's yaw_des, else 0), the command (vx, vy, wz) and, where the task has one, the base height z_des."""
+    t = traj.time
+    refs = {
+        "y": reference_at(task.param("lateral_position", "y_des"), t, traj.base_pos[0, 1]),
+        "yaw": reference_at(task.param("heading", "yaw_des"), t, 0.0),
+        "command": np.array([task.command(ti) for ti in t]) if len(t) else np.zeros((0, 3)),
+    }
+    if "base_height" in task.costs:
+        refs["z"] = reference_at(task.param("base_height", "z_des"), t, 0.0)
+    return refs
+
+
+def episode_metrics(traj: Trajectory, task: Task) -> dict:
     dt = float(traj.time[1] - traj.time[0]) if len(traj.time) > 1 else 0.002
     window = max(1, int(round(1.0 / dt)))
     yaw = np.unwrap(yaw_of(traj.base_quat))
     y = traj.base_pos[:, 1]
     vel = heading_frame_velocity(traj)
-    vx_cmd, vy_cmd, _ = experiment.command
-    heading_err = yaw - 0.0  # the experiments command a fixed heading of zero
+    refs = task_references(traj, task)
+    vx_cmd, vy_cmd = refs["command"][:, 0], refs["command"][:, 1]
     m = {
-        "experiment": experiment.name,
+        "experiment": task.name,
         "fell": traj.fell,
         "fall_time": traj.fall_time,
         "duration": float(traj.time[-1] - traj.time[0] + dt),
         "final_x": float(traj.base_pos[-1, 0]),
         "final_y": float(traj.base_pos[-1, 1]),
         "final_yaw_deg": float(np.degrees(yaw[-1])),
-        "lateral_rmse": _rmse(y - y[0]),
+        "lateral_rmse": _rmse(y - refs["y"]),
         "vx_rmse": _rmse(vel[:, 0] - vx_cmd),
         "vy_rmse": _rmse(vel[:, 1] - vy_cmd),
         "vx_rmse_1s": _rmse(moving_average(vel[:, 0], window) - vx_cmd),
         "vy_rmse_1s": _rmse(moving_average(vel[:, 1], window) - vy_cmd),
         "mean_vx": float(np.mean(vel[:, 0])),
         "heading_drift_deg": float(np.degrees(yaw[-1] - yaw[0])),
-        "heading_rmse_deg": float(np.degrees(_rmse(heading_err))),
+        "heading_rmse_deg": float(np.degrees(_rmse(yaw - refs["yaw"]))),
         "mean_height": float(np.mean(traj.base_pos[:, 2])),
     }
-    if experiment.height_reference is not None:
-        err = traj.base_pos[:, 2] - experiment.height_reference(traj.time)
+    if "z" in refs:
+        err = traj.base_pos[:, 2] - refs["z"]
         m["height_rmse"] = _rmse(err)
         m["height_max_err"] = float(np.max(np.abs(err)))
     return m
+
+
+def _cycle_metrics(cycles: list[tuple[float, float, float]]) -> dict:
+    """Mean wall time of a planner thread's cycle and of its parts: waiting for a newer world state, the plan
+    (with its warm start), and the host-side rest (hand-over)."""
+    if not cycles:
+        return {}
+    wait, plan, cycle = (np.array(c) * 1e3 for c in zip(*cycles))
+    return {"planner_cycle_ms_mean": float(cycle.mean()), "planner_wait_ms_mean": float(wait.mean()),
+            "planner_host_ms_mean": float((cycle - wait - plan).mean())}
+
+
+def _percentiles(prefix: str, values_ms: np.ndarray) -> dict:
+    nan = float("nan")
+    return {f"{prefix}_mean": float(values_ms.mean()) if values_ms.size else nan,
+            f"{prefix}_median": float(np.median(values_ms)) if values_ms.size else nan,
+            f"{prefix}_p95": float(np.percentile(values_ms, 95)) if values_ms.size else nan}
+
+
+def planner_metrics(controller) -> dict:
+    """Planner figures of an RGB episode (empty for pure RL)."""
+    if not isinstance(controller, RGBController):
+        return {}
+    s = controller.stats
+    planner = controller.planner_stats()
+    extra = {}
+    if isinstance(controller, AsyncRGB) and len(s.plan_done_wall) > 1:
+        rates = 1.0 / np.diff(s.plan_done_wall)
+        stale = np.array(s.staleness) * 1e3
+        extra = {
+            "update_rate_hz_mean": float(len(s.plan_done_wall) - 1) / (s.plan_done_wall[-1] - s.plan_done_wall[0]),
+            "update_rate_hz_median": float(np.median(rates)),
+            "update_rate_hz_p5": float(np.percentile(rates, 5)),
+            "staleness_ms_mean": float(stale.mean()) if stale.size else float("nan"),
+            "staleness_ms_p95": float(np.percentile(stale, 95)) if stale.size else float("nan"),
+            "stale_fraction": s.stale_steps / max(1, len(s.staleness)),
+            "planner_threads": len(controller.planners),
+            **_cycle_metrics(s.planner_cycles),
+            "superseded_plans": s.superseded_plans,
+        }
+    return {
+        **extra,
+        "plans": planner.plans,
+        **_percentiles("plan_latency_ms", np.array(s.plan_latencies) * 1e3),
+        "ess_median": float(np.median(planner.ess)) if planner.ess else float("nan"),
+        "diverged_rollouts": planner.diverged_rollouts,
+        "all_diverged_events": planner.all_diverged_events,
+        "overflowed_rollouts": planner.overflowed_rollouts,
+        "backend": controller.planner.backend.name,
+        "graph_mode": controller.planner.graph_mode,
+    }

@@ -2,33 +2,43 @@
 from __future__ import annotations
 
 import functools
-import gc
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
+import numpy as np
 import torch
 
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+from rgb_warp.costs import CostContext
+from rgb_warp.options import option, positive
+from rgb_warp.sampling import GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
+TEMPERATURE_MODES = ("absolute", "spread")
+
+
+def _joints(text: str):
+    return text if text in ("all", "legs") else [j.strip() for j in text.split(",")]
 
 
 @dataclass(frozen=True)
 class MPPIConfig:
-    num_samples: int = 128  # N, including the un-perturbed prior
-    horizon: float = 0.02  # seconds
-    num_knots: int = 2  # H
-    interpolation: str = "cubic"
-    sigma: float | Sequence[float] = 0.2  # rad, scalar or per sampled joint
-    temperature: float = 0.01  # lambda
+    num_samples: int = option(128, flags=("--num-samples", "-N"), parse=positive(int),
+                              help="N, including the un-perturbed prior")
+    horizon: float = option(0.02, parse=positive(float), help="[s]")
+    num_knots: int = option(2, flags=("--knots",), parse=positive(int), help="H")
+    interpolation: str = option("cubic", choices=spline.KINDS)
+    sigma: float | Sequence[float] = option(0.2, parse=positive(float), help="knot noise std [rad], all sampled joints")
+    temperature: float = option(0.01, flags=("--temperature", "--lambda"), parse=positive(float), help="lambda")
     # "absolute": lambda as given (the paper); "spread": lambda x std of the finite costs of each plan,
     # which keeps the weighting's sharpness independent of the cost scale of a task
-    temperature_mode: str = "absolute"
-    iterations: int = 1  # MPPI updates per plan
-    joints: str | Sequence[str] = "all"  # "all", "legs" or a list of joint names
-    seed: int = 0
+    temperature_mode: str = option("absolute", choices=TEMPERATURE_MODES,
+                                   help="spread: lambda is multiplied by the std of each plan's sample costs")
+    iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
+    joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
+    seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
         if self.num_samples < 1:
@@ -44,8 +54,8 @@ class MPPIConfig:
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
-        if self.temperature_mode not in ("absolute", "spread"):
-            raise ValueError(f"temperature_mode must be 'absolute' or 'spread', got {self.temperature_mode!r}")
+        if self.temperature_mode not in TEMPERATURE_MODES:
+            raise ValueError(f"temperature_mode must be one of {TEMPERATURE_MODES}, got {self.temperature_mode!r}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
 
@@ -88,53 +98,48 @@ def effective_sample_size(weights: torch.Tensor) -> float:
     return 1.0 / s2 if s2 > 0 else 0.0
 
 
+class MPPIUpdate:
+    """The update rule: importance weights of the costs, mean + sum_n w_n eps_n (the seam for new rules:
+    any object with ``weights(costs) -> [N]`` and ``step(weights, eps) -> [H, J]``)."""
+
+    def __init__(self, temperature: float, mode: str = "absolute"):
+        self.temperature, self.mode = temperature, mode
+
+    def weights(self, costs: torch.Tensor) -> torch.Tensor:
+        return importance_weights(costs, self.temperature, self.mode)
+
+    def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
+        return torch.einsum("n,nhj->hj", weights, eps)
+
+
 @dataclass
 class Plan:
-    """A time-stamped plan: knots over [t0, t0 + horizon], on the host (KnotMPPI copies them off once)."""
+    """A time-stamped plan on the host: refined knots over [t0, t0 + horizon] and the prior's target it refines."""
 
     t0: float
-    knots: torch.Tensor  # [H, J]
+    knots: torch.Tensor  # [H, J] refined
     knot_times: torch.Tensor  # [H] relative to t0
     kind: str
-    base: torch.Tensor | None = None  # [H, J] the prior's knots this plan (and its warm-start chain) refines
+    prior_target: np.ndarray  # [J] the prior's target this plan (and its warm-start chain) refines
+    prior_step: int = 0  # which of the prior's targets that is (its generation)
     costs: torch.Tensor | None = None  # [N] of the last iteration
     ess: float = float("nan")
     num_diverged: int = 0
     all_diverged: bool = False
-    prior_step: int | None = None  # which of the prior's targets this plan refines (set by the controller)
-    _host: tuple | None = field(default=None, repr=False)
 
-    def target_at(self, t: float) -> torch.Tensor:
-        """The plan evaluated at absolute time t (held constant past its last knot), on the host:
-        the world's PD loop asks every physics step, and the knots come off the device once per plan."""
-        return self._host_eval([t - self.t0])[0][0]
-
-    def correction_at(self, t: float) -> torch.Tensor:
-        """What the plan adds to its base (refined minus base) at absolute time t, on the host."""
-        refined, base = self._host_eval([t - self.t0])
-        return refined[0] - base[0]
-
-    def corrections(self, t: float, dt: float, steps: int) -> torch.Tensor:
-        """correction_at(t + k dt) for k < steps, [steps, J], from one host evaluation: a table the world's
-        500 Hz loop can index without touching torch (no GIL hand-offs per physics step)."""
-        refined, base = self._host_eval([t - self.t0 + k * dt for k in range(steps)])
-        return refined - base
+    def targets(self, t: float, dt: float, steps: int) -> np.ndarray:
+        """The refined targets at t + k dt for k < steps (held past the last knot), [steps, J] float64: a table
+        the world's 500 Hz loop indexes without touching torch."""
+        return self._eval([t - self.t0 + k * dt for k in range(steps)]).numpy().astype(float)
 
     def shifted_knots(self, t: float) -> torch.Tensor:
-        """This plan's refined knots moved to start at absolute time t (a warm start), on the host."""
-        return self._host_eval([t - self.t0 + k for k in self._host_copy()[2]])[0]
+        """This plan's refined knots moved to start at absolute time t (a warm start)."""
+        return self._eval([t - self.t0 + k for k in self.knot_times.double().tolist()])
 
-    def _host_copy(self) -> tuple[torch.Tensor, torch.Tensor, tuple[float, ...]]:
-        if self._host is None:  # no copy for KnotMPPI's plans (host already); a hand-made Plan may be on a device
-            ref = self.knots if self.base is None else self.base
-            self._host = (self.knots.detach().cpu(), ref.detach().cpu(), tuple(self.knot_times.double().tolist()))
-        return self._host
-
-    def _host_eval(self, times: list[float]) -> tuple[torch.Tensor, torch.Tensor]:
-        """(refined, base) plan at times [K] relative to t0 -> two [K, J], one interpolation matrix for both."""
-        refined, base, knot_times = self._host_copy()
-        W = _host_matrix(knot_times, tuple(round(t, 9) for t in times), self.kind, refined.dtype)
-        return W @ refined, W @ base  # [K, H] @ [H, J]: spline.interpolate for one plan, without einsum's overhead
+    def _eval(self, times: list[float]) -> torch.Tensor:
+        W = _host_matrix(tuple(self.knot_times.double().tolist()), tuple(round(t, 9) for t in times), self.kind,
+                         self.knots.dtype)
+        return W @ self.knots  # [K, H] @ [H, J]: spline.interpolate for one plan, without einsum's overhead
 
 
 @functools.lru_cache(maxsize=1024)
@@ -153,90 +158,111 @@ class PlannerStats:
     overflowed_rollouts: int = 0  # contact/constraint buffer overflow (MuJoCo Warp)
     ess: list[float] = field(default_factory=list)
 
+    def merged(self, other: PlannerStats) -> PlannerStats:
+        return PlannerStats(self.plans + other.plans, self.all_diverged_events + other.all_diverged_events,
+                            self.diverged_rollouts + other.diverged_rollouts,
+                            self.overflowed_rollouts + other.overflowed_rollouts, self.ess + other.ess)
+
+
+CostCallable = Callable[[Rollout, CostContext], torch.Tensor]
+
+
+@dataclass(frozen=True)
+class Gains:
+    """PD gains and effort limits [J] of the robot the planner's costs see (CostContext)."""
+
+    kp: Sequence[float]
+    kd: Sequence[float]
+    effort_limit: Sequence[float]
+
 
 class KnotMPPI:
-    """One plan: sample N knot sequences around the prior knots, roll out, weight, update."""
+    """One plan: sample N knot sequences around the mean knots, roll out, weight, update.
 
-    def __init__(
-        self,
-        config: MPPIConfig,
-        backend: RolloutBackend,
-        joint_names: Sequence[str],
-        joint_range: torch.Tensor,  # [J, 2]
-        capture_plan: bool = True,
-    ):
+    The cost is bound when the planner is built: with a backend that can capture (MuJoCo Warp on CUDA) the
+    whole iteration (noise, spline, rollout, cost, weights, update) is captured as one CUDA graph on the first
+    plan and replayed after. Per plan one host->device copy of the inputs (mean knots, prior knots, command)
+    and of the start state, one device->host copy of the result.
+    """
+
+    def __init__(self, config: MPPIConfig, backend: RolloutBackend, joint_names: Sequence[str],
+                 joint_range: torch.Tensor, cost: CostCallable, gains: Gains | None = None,
+                 sampler=None, update=None, capture_plan: bool = True):
         self.config = config
         self.backend = backend
+        self.cost = cost
         self.device = backend.device
-        dt = backend.timestep
-        self.horizon_steps = config.horizon_steps(dt)
+        self.horizon_steps = config.horizon_steps(backend.timestep)
         if backend.num_samples != config.num_samples or backend.horizon_steps != self.horizon_steps:
-            raise ValueError(
-                f"backend built for N={backend.num_samples}, T={backend.horizon_steps}; "
-                f"config asks N={config.num_samples}, T={self.horizon_steps}"
-            )
+            raise ValueError(f"backend built for N={backend.num_samples}, T={backend.horizon_steps}; "
+                             f"config asks N={config.num_samples}, T={self.horizon_steps}")
         J = len(joint_names)
-        self.sampled = torch.tensor(config.joint_indices(joint_names), device=self.device, dtype=torch.long)
+        if tuple(joint_range.shape) != (J, 2):
+            raise ValueError(f"joint_range has shape {tuple(joint_range.shape)}, expected ({J}, 2)")
+        sampled = torch.tensor(config.joint_indices(joint_names), dtype=torch.long)
         sigma = torch.zeros(J, device=self.device)
-        sigma[self.sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(
-            len(self.sampled)
-        )
-        self.sigma = sigma
+        sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
+        self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
+        self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator)
+        self.update = update or MPPIUpdate(config.temperature, config.temperature_mode)
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
         self.upper = joint_range[:, 1].to(self.device, torch.float32)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
         self.knot_times_host = self.knot_times.cpu()
-        step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * dt
+        step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * backend.timestep
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
-        self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
+        H = config.num_knots
+        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command]
+        self._sizes = (H * J, H * J, 3)
+        self._inputs = torch.zeros(sum(self._sizes), device=self.device)
+        self._staging = torch.zeros(self._inputs.shape, pin_memory=self.device.type == "cuda")
+        gains = gains or Gains(np.zeros(J), np.zeros(J), np.full(J, np.inf))
+        on_device = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
+        self._start = torch.zeros(backend.model.nq, device=self.device)
+        self._gains = tuple(on_device(g) for g in (gains.kp, gains.kd, gains.effort_limit))
+        self._shape = (H, J)
         self.stats = PlannerStats()
-        # what is graph-replayed: "plan" (the whole iteration), "horizon" (the backend's physics) or "none"
-        self._graph_wanted = capture_plan and getattr(backend, "capturable", False)
-        self._graph = self._graph_cost = None
+        self._graph = None
+        self._capture_wanted = capture_plan
         self._host_buffer = self._copied = None
-        self.graph_mode = "horizon" if getattr(backend, "graph_enabled", False) else "none"
+        self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
 
-    def sample(self, mean_knots: torch.Tensor) -> torch.Tensor:
-        """Knot noise eps [N, H, J], zero-mean Gaussian; sample 0 is the un-perturbed mean.
-
-        Not clipped: clipping mean + eps at the joint limits would make the noise's average point away from
-        the limits, and the update would drift with it even when all costs are equal (measured: the walk lost
-        2 % of its speed). The rollouts clip the knots they execute (see _iterate)."""
-        N, (H, J) = self.config.num_samples, mean_knots.shape
-        eps = torch.randn((N, H, J), generator=self.generator, device=self.device) * self.sigma
-        eps[0] = 0.0
-        return eps
+    def reset(self, start_qpos) -> None:
+        """A new episode: its start state (CostContext.start_qpos) and fresh statistics."""
+        start = torch.as_tensor(np.asarray(start_qpos), dtype=torch.float32)
+        if self._start.shape != start.shape:
+            self._start = torch.zeros(start.shape, device=self.device)
+        self._start.copy_(start)
+        self.stats = PlannerStats()
 
     def clip(self, knots: torch.Tensor) -> torch.Tensor:
         """Knots inside the joint range: what a rollout or the robot executes."""
         return torch.clamp(knots, self.lower, self.upper)
 
-    def plan(
-        self,
-        state: SimState,
-        mean_knots: torch.Tensor,
-        cost: Callable[[Rollout], torch.Tensor],
-    ) -> Plan:
-        """Refine ``mean_knots`` [H, J] from ``state``; cost(rollout) -> S [N].
+    def plan(self, state: SimState, mean_knots: torch.Tensor, prior_knots: torch.Tensor | None = None,
+             command=(0.0, 0.0, 0.0), prior_step: int = 0) -> Plan:
+        """Refine ``mean_knots`` [H, J] from ``state``; ``prior_knots`` (default: the mean) are the prior's
+        un-refined knots, ``command`` the prior's (vx, vy, wz) (both for the cost context).
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
-        the update is skipped (the prior's knots are returned) and counted. One host sync, at the end.
-        With a capturable backend (MuJoCo Warp on CUDA) the whole iteration — noise, spline, rollout, cost,
-        weights, update — is one CUDA graph, captured on the first plan with a given ``cost`` callable.
-        """
-        base = mean_knots.to(self.device, torch.float32)
-        if self._graph_wanted and cost is not self._graph_cost:
-            self._capture(state, base, cost)
-        if self._graph is not None:
-            self.backend.load_state(state)
-            self._graph_in.copy_(base)
-            self._graph.replay()
-            mean, costs, stats = self._graph_out
-        else:
-            mean, costs, stats = self._iterate(base, lambda targets: self.backend.rollout(state, targets), cost)
+        the update is skipped (the mean knots are returned) and counted. One host sync, at the end."""
+        mean_knots = mean_knots.detach().to("cpu", torch.float32)
+        prior_knots = mean_knots if prior_knots is None else prior_knots.detach().to("cpu", torch.float32)
+        if mean_knots.shape != self._shape or prior_knots.shape != self._shape:
+            raise ValueError(f"knots have shapes {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}; "
+                             f"the planner expects {self._shape} (knots x joints)")
+        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32)],
+                  out=self._staging)
+        self._inputs.copy_(self._staging, non_blocking=True)
+        self.backend.load_state(state)
+        if self._capture_wanted:
+            self._capture_wanted = False
+            self._graph = self.backend.capture_plan(lambda run: self._iterate(run), self.generator)
+            self.graph_mode = "plan" if self._graph is not None else self.backend.graph_mode
+        mean, costs, stats = self._graph() if self._graph is not None else self._iterate(self.backend.run_loaded)
         # one device->host copy of everything the plan hands on (the knots, the costs, the stats): the world's
         # PD loop evaluates the plan on the host, and the next plan's warm start is built there
-        H, J = mean.shape
+        H, J = self._shape
         packed = self._to_host(torch.cat([mean.reshape(-1), costs, stats]))
         mean, costs = packed[: H * J].view(H, J), packed[H * J : -4]
         ess, diverged, overflowed, ok = packed[-4:].tolist()
@@ -246,8 +272,8 @@ class KnotMPPI:
         self.stats.overflowed_rollouts += int(overflowed)
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
-        return Plan(state.time, mean, self.knot_times_host, self.config.interpolation,
-                    mean_knots.detach().to("cpu", torch.float32), costs, ess, int(diverged), all_diverged)
+        return Plan(state.time, mean, self.knot_times_host, self.config.interpolation, prior_knots[0].numpy(),
+                    prior_step, costs, ess, int(diverged), all_diverged)
 
     def _to_host(self, packed: torch.Tensor) -> torch.Tensor:
         """Device->host copy that waits without spinning a CPU core on a GPU (a blocking-sync event): the
@@ -262,58 +288,32 @@ class KnotMPPI:
         self._copied.synchronize()
         return self._host_buffer.clone()  # the plan keeps its own copy; the buffer serves the next plan
 
-    def _iterate(self, base: torch.Tensor, rollout_fn, cost):
-        """All MPPI iterations of one plan, on the device: (refined knots, last costs, stats [4])."""
+    def _context(self, prior_knots: torch.Tensor, command: torch.Tensor) -> CostContext:
+        kp, kd, limit = self._gains
+        prior_targets = spline.interpolate(prior_knots[None], self.W)[0]
+        return CostContext(self._start, command, prior_targets, kp, kd, limit)
+
+    def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
+        """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots, last costs,
+        stats [4]). ``run(targets [N, T, J])`` rolls out from the loaded state."""
+        mean_flat, prior_flat, command = torch.split(self._inputs, self._sizes)
+        base, prior = mean_flat.view(self._shape), prior_flat.view(self._shape)
+        ctx = self._context(prior, command)
         mean = base
         diverged = torch.zeros((), device=self.device)
         overflowed = torch.zeros((), device=self.device)
         any_finite = torch.ones((), dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
-            eps = self.sample(mean)
-            rollout = rollout_fn(spline.interpolate(self.clip(mean + eps), self.W))
-            costs = cost(rollout)
+            eps = self.sampler(mean)
+            rollout = run(spline.interpolate(self.clip(mean + eps), self.W))
+            costs = self.cost(rollout, ctx)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
             diverged = diverged + bad.sum()
             if rollout.overflow is not None:
                 overflowed = overflowed + rollout.overflow.sum()
-            weights = importance_weights(costs, self.config.temperature, self.config.temperature_mode)
+            weights = self.update.weights(costs)
             any_finite = any_finite & (~bad).any()
-            mean = torch.where(any_finite, self.clip(mean + torch.einsum("n,nhj->hj", weights, eps)), base)
+            mean = torch.where(any_finite, self.clip(mean + self.update.step(weights, eps)), base)
         ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
         return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float()])
-
-    def _capture(self, state: SimState, base: torch.Tensor, cost) -> None:
-        """Capture one whole planning iteration as a CUDA graph (torch and Warp on one stream)."""
-        import warp as wp
-
-        backend = self.backend
-        self._graph, self._graph_cost = None, cost
-        # an unreachable older graph (a previous planner's) must not be freed by the GC mid-capture
-        gc.collect()
-        try:
-            backend.load_state(state)
-            self._graph_in = base.clone()
-            run = lambda targets: backend.run_loaded(targets, replay=False)
-            stream = torch.cuda.Stream(device=self.device)
-            stream.wait_stream(torch.cuda.current_stream(self.device))
-            with torch.cuda.stream(stream):  # warm-up: lazy inits must not happen during capture
-                for _ in range(2):
-                    self._iterate(self._graph_in, lambda t: backend.run_loaded(t), cost)
-            torch.cuda.current_stream(self.device).wait_stream(stream)
-            graph = torch.cuda.CUDAGraph()
-            graph.register_generator_state(self.generator)  # our seeded generator advances on each replay
-            wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
-            with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
-                wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
-                try:
-                    self._graph_out = self._iterate(self._graph_in, run, cost)
-                finally:
-                    wp.capture_end(stream=wp_stream)
-            self._graph = graph
-            self.graph_mode = "plan"
-        except Exception as exc:  # say so loudly; the backend's horizon graph still serves
-            self._graph, self._graph_wanted = None, False
-            self.graph_mode = "horizon" if getattr(backend, "graph_enabled", False) else "none"
-            print(f"WARNING: capturing the planning iteration as one CUDA graph failed ({exc!r}); "
-                  f"planning with graph mode '{self.graph_mode}'")

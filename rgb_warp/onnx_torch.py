@@ -7,8 +7,8 @@ An op outside the supported set is rejected at load time with its name.
 """
 from __future__ import annotations
 
-import torch
 import onnx
+import torch
 from onnx import numpy_helper
 
 

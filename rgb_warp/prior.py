@@ -1,7 +1,7 @@
 """The RL prior: policy loading (ONNX -> torch), batched observation builder, gait clock, action -> targets.
 
-Interface (DESIGN §3.2): observation terms concatenated in alphabetical order of their names, no history;
-q_target = q_default + 0.25 clip(a, ±100); policy at 50 Hz.
+Interface (docs/architecture.md, "The policy interface"): observation terms concatenated in alphabetical order
+of their names, no history; q_target = q_default + 0.25 clip(a, ±100); policy at 50 Hz.
 """
 from __future__ import annotations
 
@@ -63,7 +63,8 @@ def _read_meta(model: onnx.ModelProto, path: Path) -> PolicyMeta:
     )
     if not (len(meta.dof_names) == len(meta.kp) == len(meta.kd)):
         raise PolicyFileError(
-            f"policy {path}: metadata sizes differ: {len(meta.dof_names)} dof_names, {len(meta.kp)} kp, {len(meta.kd)} kd"
+            f"policy {path}: metadata sizes differ: {len(meta.dof_names)} dof_names, {len(meta.kp)} kp, "
+            f"{len(meta.kd)} kd"
         )
     return meta
 
@@ -105,7 +106,8 @@ class Policy:
     def check_robot(self, joint_names: list[str]) -> None:
         if len(joint_names) != self.num_joints:
             raise PolicyFileError(
-                f"policy {self.path} drives {self.num_joints} joints but the robot has {len(joint_names)} actuated joints"
+                f"policy {self.path} drives {self.num_joints} joints but the robot has {len(joint_names)} "
+                f"actuated joints"
             )
         if list(joint_names) != self.meta.dof_names:
             wrong = [(i, a, b) for i, (a, b) in enumerate(zip(joint_names, self.meta.dof_names)) if a != b]

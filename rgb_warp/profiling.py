@@ -11,12 +11,11 @@ import torch
 
 from rgb_warp import spline
 from rgb_warp.backends.base import SimState
-from rgb_warp.controller import RLController
-from rgb_warp.costs import TaskCost
-from rgb_warp.experiments import get_experiment
+from rgb_warp.controllers import RLController
 from rgb_warp.factory import Setup, load_setup, make_backend
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.robot import PlannerModelOptions, standing_state
+from rgb_warp.tasks import get_task
 
 
 def walking_state(setup: Setup, seconds: float = 0.75) -> SimState:
@@ -46,7 +45,7 @@ def noisy_targets(planner: KnotMPPI, mean_knots: torch.Tensor) -> torch.Tensor:
     """Dense targets [N, T, J] like a plan's rollouts execute: bare-physics timings use the same kind of noise
     as the plans (noise makes the solver work harder)."""
     mean = mean_knots.to(planner.device)
-    return spline.interpolate(planner.clip(mean + planner.sample(mean)), planner.W)
+    return spline.interpolate(planner.clip(mean + planner.sampler(mean)), planner.W)
 
 
 def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, warmup: int,
@@ -55,22 +54,20 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     config = MPPIConfig(**{**base.__dict__, "num_samples": num_samples})
     backend = make_backend(backend_name, setup.planner_model, config, **warp_options)
     planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
-                       capture_plan=capture_plan)
+                       get_task("straight_walk").cost(), setup.gains(), capture_plan=capture_plan)
     state = walking_state(setup)
-    cost_spec = TaskCost.from_spec(get_experiment("straight_walk").costs)
-    start = torch.as_tensor(state.qpos, dtype=torch.float32, device=backend.device)
+    planner.reset(state.qpos)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
-    cost = lambda r: cost_spec(r, start)
     targets = noisy_targets(planner, mean)
     device = backend.device
     for _ in range(warmup):
-        planner.plan(state, mean, cost)
+        planner.plan(state, mean)
         backend.rollout(state, targets)
     _sync(device)
     plan_times, physics_times = [], []
     for _ in range(plans):
         t0 = time.perf_counter()
-        planner.plan(state, mean, cost)
+        planner.plan(state, mean)
         _sync(device)
         plan_times.append(time.perf_counter() - t0)
     for _ in range(plans):
@@ -152,15 +149,15 @@ def kernel_breakdown(setup: Setup, num_samples: int = 128, top: int = 25) -> dic
     import warp as wp
 
     config = MPPIConfig(num_samples=num_samples)
-    backend = make_backend("warp", setup.planner_model, config)
+    backend = make_backend("warp", setup.planner_model, config, use_graph=False)  # eager: one launch each
     planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
-                       capture_plan=False)
+                       get_task("straight_walk").cost(), capture_plan=False)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
     targets = noisy_targets(planner, mean)
     backend.load_state(walking_state(setup))
-    backend.run_loaded(targets, replay=False)
+    backend.run_loaded(targets)
     wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
-    backend.run_loaded(targets, replay=False)
+    backend.run_loaded(targets)
     results = wp.timing_end()
     by_name: dict[str, list[float]] = {}
     for r in results:
@@ -253,7 +250,7 @@ def environment() -> dict:
 
 
 def rollout_overhead(setup: Setup, num_samples: int = 128, horizon_steps: int = 10, repeats: int = 5) -> dict:
-    """mujoco.rollout against N x T raw mj_step calls, same start state and noisy targets (DESIGN §3.4)."""
+    """mujoco.rollout against N x T raw mj_step calls, same start state and noisy targets."""
     from mujoco import rollout as mj_rollout
 
     model = setup.planner_model

@@ -12,7 +12,7 @@ import numpy as np
 
 from rgb_warp.assets import Assets, ensure_assets
 
-# Nominal joint pose of the policies (DESIGN §3.2), by joint-name pattern.
+# Nominal joint pose of the policies (docs/architecture.md, "The policy interface"), by joint-name pattern.
 DEFAULT_JOINT_POS = {
     "hip_pitch": -0.312,
     "knee": 0.669,
@@ -23,7 +23,6 @@ DEFAULT_JOINT_POS = {
     "elbow": 0.6,
 }
 START_HEIGHT = 0.757
-NUM_JOINTS = 29
 
 
 @dataclass(frozen=True)
@@ -116,14 +115,14 @@ class PlannerModelOptions:
     prune: bool = True  # drop what computes nothing here (same physics, fewer kernel launches): see prune_inert
 
     @classmethod
-    def fast(cls, timestep: float = FAST_TIMESTEP) -> "PlannerModelOptions":
-        """Lean, only the foot-floor contact pairs, 4 steps of 0.005 s: the GPU planner's model (README, "Planner
-        speed on a GPU": 2.9x faster than full on an H100 at N 128, with task metrics at least as good)."""
+    def fast(cls, timestep: float = FAST_TIMESTEP) -> PlannerModelOptions:
+        """Lean, only the foot-floor contact pairs, 4 steps of 0.005 s: the GPU planner's model (2.9x faster than
+        full on an H100 at N 128, with task metrics at least as good: docs/measurements/history.md)."""
         return replace(cls.lean(timestep), geom_contacts=False)
 
     @classmethod
-    def lean(cls, timestep: float | None = None) -> "PlannerModelOptions":
-        """DESIGN §3.4's lean model: no frictionloss, no tendon limits, 3 of 7 foot capsules, Newton 4 it."""
+    def lean(cls, timestep: float | None = None) -> PlannerModelOptions:
+        """The lean model: no frictionloss, no tendon limits, 3 of 7 foot capsules, Newton 4 it."""
         return cls(timestep=timestep, frictionloss=False, tendon_limits=False, foot_capsules=(2, 4, 6),
                    iterations=4, ls_iterations=10)
 

@@ -16,12 +16,13 @@ import time
 import numpy as np
 import torch
 
-import rgb_warp.controller as controller
 import rgb_warp.prior as prior
-from rgb_warp.experiments import get_experiment
+from rgb_warp.config import LoopConfig
+from rgb_warp.controllers import AsyncRGB, RGBController
 from rgb_warp.factory import load_setup, make_controller, planner_options
 from rgb_warp.loop import run_episode
-from rgb_warp.mppi import MPPIConfig
+from rgb_warp.mppi import MPPIConfig, Plan
+from rgb_warp.tasks import get_task
 
 CGROUP_FILES = ("/sys/fs/cgroup/cpu.max", "/sys/fs/cgroup/cpu.stat", "/sys/fs/cgroup/cpu/cpu.cfs_quota_us",
                 "/sys/fs/cgroup/cpu/cpu.stat")
@@ -41,8 +42,8 @@ def main() -> None:
     p.add_argument("--duration", type=float, default=4.0)
     args = p.parse_args()
     setup = load_setup(planner=planner_options("fast", args.planner_dt))
-    ctrl = make_controller(setup, get_experiment("straight_walk"), "rgb", MPPIConfig(num_samples=args.num_samples),
-                           backend=args.backend, mode="async", planner_threads=args.threads)
+    ctrl = make_controller(setup, get_task("straight_walk"), "rgb", MPPIConfig(num_samples=args.num_samples),
+                           backend=args.backend, loop=LoopConfig(mode="async", planner_threads=args.threads))
     times: dict[str, list[float]] = {k: [] for k in ("world act", "prior forward", "warm start", "table", "gil probe")}
 
     def timed(name, fn):
@@ -54,9 +55,9 @@ def main() -> None:
                 times[name].append(time.perf_counter() - start)
         return wrapper
 
-    controller.AsyncRLGuidedMPPI.act = timed("world act", controller.AsyncRLGuidedMPPI.act)
-    controller.RLGuidedMPPI._mean_knots = timed("warm start", controller.RLGuidedMPPI._mean_knots)
-    controller.Plan.corrections = timed("table", controller.Plan.corrections)
+    AsyncRGB.act = timed("world act", AsyncRGB.act)
+    RGBController.mean_knots = timed("warm start", RGBController.mean_knots)
+    Plan.targets = timed("table", Plan.targets)
     prior.PriorController.targets = timed("prior forward", prior.PriorController.targets)
     stop = threading.Event()
 
@@ -85,16 +86,16 @@ def main() -> None:
     traj = run_episode(setup.world, ctrl, args.duration, seed=0, realtime=True)
     stop.set()
     print("after: ", cgroup_cpu())
-    times["plan"] = ctrl.plan_latencies
-    times["planner wait"] = [c[0] for c in ctrl.planner_cycles]
-    times["planner cycle"] = [c[2] for c in ctrl.planner_cycles]
+    times["plan"] = ctrl.stats.plan_latencies
+    times["planner wait"] = [c[0] for c in ctrl.stats.planner_cycles]
+    times["planner cycle"] = [c[2] for c in ctrl.stats.planner_cycles]
     for name, values in times.items():
         ms = np.array(values) * 1e3
         if ms.size:
             print(f"  {name:14s} n={ms.size:5d} mean {ms.mean():7.3f} median {np.median(ms):7.3f} "
                   f"p95 {np.percentile(ms, 95):7.3f} max {ms.max():7.2f} ms")
     print(f"  real-time factor {traj.real_time_factor:.2f}, world most behind {traj.max_lag * 1e3:.1f} ms, "
-          f"staleness mean {np.mean(ctrl.staleness) * 1e3:.1f} ms")
+          f"staleness mean {np.mean(ctrl.stats.staleness) * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

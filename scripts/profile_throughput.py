@@ -11,10 +11,19 @@ from pathlib import Path
 
 import torch
 
-from rgb_warp.factory import PLANNER_MODELS, load_setup, planner_options
+from rgb_warp.config import PLANNER_MODELS
+from rgb_warp.factory import load_setup, planner_options
 from rgb_warp.mppi import MPPIConfig
-from rgb_warp.profiling import (LEVERS, count_launches, environment, kernel_breakdown, profile_levers, profile_one,
-                                rollout_overhead, walking_state)
+from rgb_warp.profiling import (
+    LEVERS,
+    count_launches,
+    environment,
+    kernel_breakdown,
+    profile_levers,
+    profile_one,
+    rollout_overhead,
+    walking_state,
+)
 
 
 def main(argv=None) -> int:
@@ -72,7 +81,8 @@ def main(argv=None) -> int:
             for capture in ([True, False] if backend == "warp" and torch.cuda.is_available() else [True]):
                 row = profile_one(setup, backend, n, args.plans, args.warmup, capture_plan=capture)
                 rows.append(row)
-                print(f"{row['backend']:>7} N={n:>5}  plan {row['plan']['median_ms']:8.2f} ms (mean {row['plan']['mean_ms']:.2f},"
+                plan = row["plan"]
+                print(f"{row['backend']:>7} N={n:>5}  plan {plan['median_ms']:8.2f} ms (mean {plan['mean_ms']:.2f},"
                       f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
                       f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
                       f"  graph={row['graph']}  [{row['device']}]", flush=True)
@@ -87,7 +97,8 @@ def main(argv=None) -> int:
         result["kernel_breakdown"] = kernel_breakdown(setup, args.samples[0])
     if args.overhead:
         result["rollout_overhead"] = rollout_overhead(setup)
-        print("\nmujoco.rollout vs raw mj_step (N=128, T=10, same noisy targets, best of 5):", result["rollout_overhead"])
+        print("\nmujoco.rollout vs raw mj_step (N=128, T=10, same noisy targets, best of 5):",
+              result["rollout_overhead"])
     return _write(args.json, result)
 
 

@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from rgb_warp.cli import main, resolve_planner_threads
+from rgb_warp.cli import main
+from rgb_warp.config import LoopConfig, resolve_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,6 +41,12 @@ def test_compare_rgb_short(tmp_path, capsys):
     (["--horizon", "0.001"], "shorter than one physics step"),
     (["--joints", "left_knee_joint,nope"], "unknown joint names"),
     (["--experiment", "backflip"], "invalid choice"),
+    (["--push", "t=3,impulse=30,dir=left,duration=-0.1"], "duration must be > 0"),
+    (["--push", "t=3,impulse=30,dir=up"], "direction must be one of"),
+    (["--cost-param", "lateral_position.ydes=0.3"], "has no parameter"),
+    (["--cost-param", "lateral_position.y_des=2:0.3,1:0"], "strictly increasing"),
+    (["--task", "squat", "--cost-param", "heading.yaw_des=0.1"], "has no cost term"),
+    (["--command", "1,0"], "vx,vy,wz"),
 ])
 def test_invalid_options_refused_before_running(args, message):
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), *args],
@@ -70,6 +77,6 @@ def test_quick_smoke_run_writes_results_and_plots(tmp_path):
 
 
 def test_planner_threads_auto_is_one_off_the_gpu():
-    assert resolve_planner_threads("auto", "mujoco", "async") == 1
-    assert resolve_planner_threads("auto", "warp", "sync") == 1
-    assert resolve_planner_threads(3, "mujoco", "async") == 3
+    assert resolve_loop(LoopConfig(mode="async"), "mujoco").planner_threads == 1
+    assert resolve_loop(LoopConfig(mode="sync"), "warp").planner_threads == 1
+    assert resolve_loop(LoopConfig(mode="async", planner_threads=3), "mujoco").planner_threads == 3

@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from rgb_warp.costs import TaskCost
-from rgb_warp.experiments import get_experiment
+from rgb_warp.config import LoopConfig
 from rgb_warp.factory import make_controller
 from rgb_warp.loop import perturbed_start, run_episode, yaw_of
-from rgb_warp.metrics import episode_metrics
-from rgb_warp.mppi import MPPIConfig, Plan
+from rgb_warp.metrics import episode_metrics, planner_metrics
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.tasks import get_task
 
-WALK = get_experiment("straight_walk")
+WALK = get_task("straight_walk")
+ASYNC = LoopConfig(mode="async", planner_threads=1)
 
 
 def test_rl_episode_is_deterministic_and_seeded(setup):
@@ -31,8 +32,7 @@ def test_rl_walks_two_seconds(setup):
 
 
 def test_rgb_without_cost_terms_is_pure_rl(setup):
-    rgb = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco")
-    rgb.cost = TaskCost()
+    rgb = make_controller(setup, WALK.with_(costs={}), "rgb", MPPIConfig(num_samples=4), backend="mujoco")
     a = run_episode(setup.world, rgb, 0.5, seed=1)
     b = run_episode(setup.world, make_controller(setup, WALK, "rl"), 0.5, seed=1)
     np.testing.assert_array_equal(a.q_des, b.q_des)
@@ -60,18 +60,18 @@ def test_rgb_steers_back_where_rl_drifts(setup):
 
 def test_async_mode_plans_beside_a_real_time_world(setup):
     switch_interval, torch_threads = sys.getswitchinterval(), torch.get_num_threads()
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", loop=ASYNC)
     traj = run_episode(setup.world, ctrl, 0.5, seed=0, realtime=True)
-    assert ctrl.planner.stats.plans > 3 and len(ctrl.staleness) > 0
+    assert ctrl.planner.stats.plans > 3 and len(ctrl.stats.staleness) > 0
     assert traj.real_time_factor < 1.2  # paced by the wall clock, not faster
-    assert ctrl._threads == []  # the loop closed the planner thread
+    assert ctrl.running_threads == 0  # the loop stopped the planner thread
     assert sys.getswitchinterval() == switch_interval  # and gave the GIL switch interval back
     assert torch.get_num_threads() == torch_threads  # and torch's CPU threads
     assert gc.get_freeze_count() == 0  # and the frozen setup objects
 
 
 def test_async_episode_runs_torch_on_one_cpu_thread(setup):
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco", mode="async")
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco", loop=ASYNC)
     data = mujoco.MjData(setup.world)
     mujoco.mj_resetData(setup.world, data)
     before = torch.get_num_threads()
@@ -79,7 +79,7 @@ def test_async_episode_runs_torch_on_one_cpu_thread(setup):
     try:
         ctrl.reset(data)
         assert torch.get_num_threads() == 1 and gc.get_freeze_count() > 0
-        ctrl.close()
+        ctrl.end_episode()
         assert torch.get_num_threads() == 2 and gc.get_freeze_count() == 0
     finally:
         ctrl.close()
@@ -87,7 +87,7 @@ def test_async_episode_runs_torch_on_one_cpu_thread(setup):
 
 
 def test_async_planner_failure_is_raised(setup):
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", loop=ASYNC)
 
     plan, calls = ctrl.planner.plan, []
 
@@ -103,37 +103,40 @@ def test_async_planner_failure_is_raised(setup):
 
 
 def test_async_planner_threads_share_the_work(setup):
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async",
-                           planner_threads=2)
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco",
+                           loop=LoopConfig(mode="async", planner_threads=2))
     run_episode(setup.world, ctrl, 0.5, seed=0, realtime=True)
-    planners = ctrl.planners()
+    planners = ctrl.planners
     assert len(planners) == 2 and planners[0].generator.initial_seed() != planners[1].generator.initial_seed()
     assert all(p.stats.plans > 0 for p in planners)  # both threads planned
     assert ctrl.planner_stats().plans == sum(p.stats.plans for p in planners)
-    assert len(ctrl.plan_done_wall) + ctrl.superseded_plans == ctrl.planner_stats().plans
-    assert ctrl._threads == []
+    assert len(ctrl.stats.plan_done_wall) + ctrl.stats.superseded_plans == ctrl.planner_stats().plans
+    assert ctrl.running_threads == 0
 
 
 def test_planner_threads_need_async_mode(setup):
     with pytest.raises(ValueError, match="planner_threads"):
-        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco", planner_threads=2)
+        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                        loop=LoopConfig(mode="sync", planner_threads=2))
+    with pytest.raises(ValueError, match="planner_threads"):  # auto mode is sync on this CPU
+        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                        loop=LoopConfig(planner_threads=2))
 
 
 def test_warm_start_only_from_a_plan_of_the_same_prior_target(setup):
     """A plan refining an older prior target must not seed the next plan (the prior moved at 50 Hz)."""
     ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco")
-    ctrl.reset(perturbed_start(setup.world, 0, 0.0))
-    J = setup.world.nu
-    prior = torch.zeros(2, J)
-    ctrl.plan = Plan(0.0, torch.ones(2, J), torch.tensor([0.0, 0.02]), "cubic", base=prior, prior_step=3)
-    assert torch.equal(ctrl._mean_knots(0.0, prior, 3), torch.ones(2, J))
-    assert torch.equal(ctrl._mean_knots(0.0, prior, 4), prior)
+    data = perturbed_start(setup.world, 0, 0.0)
+    ctrl.reset(data)
+    ctrl.act(data)  # the prior's first target and a plan refining it
+    prior = torch.zeros(2, setup.world.nu)
+    generation = ctrl.prior.generation
+    assert not torch.equal(ctrl.mean_knots(data.time, prior, generation), prior)  # the plan, shifted
+    assert torch.equal(ctrl.mean_knots(data.time, prior, generation + 1), prior)
 
 
 def test_async_metrics_say_where_the_planner_cycle_goes(setup):
-    from rgb_warp.factory import planner_metrics
-
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", mode="async")
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", loop=ASYNC)
     traj = run_episode(setup.world, ctrl, 0.3, seed=0, realtime=True)
     m = planner_metrics(ctrl)
     assert m["planner_cycle_ms_mean"] >= m["planner_wait_ms_mean"] + m["planner_host_ms_mean"] > 0
@@ -144,7 +147,7 @@ def test_async_planner_threads_on_warp_cpu(setup):
     """Two Warp planners in two threads on Warp's CPU device (its graph replay is not thread-safe: they take
     turns; without that this segfaulted)."""
     pytest.importorskip("mujoco_warp")
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="warp", mode="async",
-                           planner_threads=2)
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="warp",
+                           loop=LoopConfig(mode="async", planner_threads=2))
     run_episode(setup.world, ctrl, 0.2, seed=0, realtime=True)
-    assert all(p.stats.plans > 0 for p in ctrl.planners())
+    assert all(p.stats.plans > 0 for p in ctrl.planners)

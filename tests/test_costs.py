@@ -4,15 +4,24 @@ import pytest
 import torch
 
 from rgb_warp.backends.base import Rollout
-from rgb_warp.costs import COST_TERMS, CostTerm, TaskCost
-from rgb_warp.experiments import SQUAT_REFERENCE, get_experiment
+from rgb_warp.costs import COST_TERMS, CostContext, CostTerm, TaskCost
+from rgb_warp.schedules import PiecewiseLinear
+from rgb_warp.tasks import SQUAT_REFERENCE, get_task
+
+
+def _ctx(start=None, command=(0.0, 0.0, 0.0), prior=None, kp=None, kd=None, limit=None, T=3):
+    z = torch.zeros(29)
+    return CostContext(torch.zeros(36) if start is None else start, torch.tensor(command),
+                       torch.zeros(T, 29) if prior is None else prior, z if kp is None else kp,
+                       z if kd is None else kd, torch.full((29,), torch.inf) if limit is None else limit)
 
 
 def _rollout(N=2, T=3):
     qpos = torch.zeros(N, T, 36)
     qpos[..., 3] = 1.0
     qvel = torch.zeros(N, T, 35)
-    return Rollout(qpos, qvel, torch.zeros(N, T, 29), torch.tensor([1.0, 1.002, 1.004]), qpos[0, 0].clone(), qvel[0, 0].clone())
+    return Rollout(qpos, qvel, torch.zeros(N, T, 29), torch.tensor([1.0, 1.002, 1.004]), qpos[0, 0].clone(),
+                   qvel[0, 0].clone())
 
 
 def _yaw_quat(yaw):
@@ -25,8 +34,7 @@ def test_straight_walk_terms_by_hand():
     start[1] = 0.1
     r.qpos[0, :, 1] = torch.tensor([0.1, 0.2, 0.4])
     r.qpos[1, :, 3:7] = _yaw_quat(0.3)
-    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
-    S = cost(r, start)
+    S = get_task("straight_walk").cost()(r, _ctx(start))
     lateral = 25 * (0.0**2 + 0.1**2 + 0.3**2)
     assert S[0].item() == pytest.approx(lateral, rel=1e-5)
     assert S[1].item() == pytest.approx(25 * 3 * 0.1**2 + 25 * 3 * 0.3**2, rel=1e-5)
@@ -35,7 +43,7 @@ def test_straight_walk_terms_by_hand():
 def test_heading_wraps():
     r = _rollout(N=1, T=3)
     r.qpos[0, :, 3:7] = _yaw_quat(math.pi - 0.1)
-    per_step = COST_TERMS["heading"](r, r.qpos0, yaw_des=-math.pi + 0.1)
+    per_step = COST_TERMS["heading"](r, _ctx(), yaw_des=-math.pi + 0.1)
     torch.testing.assert_close(per_step, torch.full((1, 3), 0.2**2), atol=1e-5, rtol=0)
 
 
@@ -43,24 +51,25 @@ def test_base_height_tracks_time_reference():
     r = _rollout(N=1)
     r.time = torch.tensor([1.0, 2.0, 3.0])
     r.qpos[0, :, 2] = 0.76
-    per_step = COST_TERMS["base_height"](r, r.qpos0, reference=SQUAT_REFERENCE)
+    per_step = CostTerm("base_height", 1.0, {"z_des": SQUAT_REFERENCE}).evaluate(r, _ctx())
     z_des = torch.tensor([0.76, 0.735, 0.71])
     torch.testing.assert_close(per_step[0], (0.76 - z_des) ** 2)
-    S = TaskCost.from_spec(get_experiment("squat").costs)(r, r.qpos0)
+    S = get_task("squat").cost()(r, _ctx())
     assert S.item() == pytest.approx(100 * float(((0.76 - z_des) ** 2).sum()), rel=1e-5)
 
 
 def test_regularisers_and_terminal():
     r = _rollout(N=1)
     r.targets[0, :, 0] = 2.0
-    prior = torch.zeros(29)
-    assert COST_TERMS["prior_distance"](r, r.qpos0, prior_targets=prior).sum().item() == pytest.approx(12.0)
-    kp, kd, limit = torch.full((29,), 100.0), torch.zeros(29), torch.full((29,), 150.0)
-    tau_excess = COST_TERMS["torque_limit"](r, r.qpos0, kp=kp, kd=kd, limit=limit, margin=0.9)
+    prior = torch.zeros(3, 29)
+    prior[:, 0] = 1.0
+    assert COST_TERMS["prior_distance"](r, _ctx(prior=prior)).sum().item() == pytest.approx(3.0)
+    ctx = _ctx(kp=torch.full((29,), 100.0), limit=torch.full((29,), 150.0))
+    tau_excess = COST_TERMS["torque_limit"](r, ctx, margin=0.9)
     torch.testing.assert_close(tau_excess[0], torch.full((3,), (200.0 - 135.0) ** 2))
     r.qpos[0, :, 1] = torch.tensor([1.0, 2.0, 3.0])
     terminal = TaskCost([CostTerm("lateral_position", 2.0, {"y_des": 0.0}, terminal=True)])
-    assert terminal(r, r.qpos0).item() == pytest.approx(2 * 9.0)
+    assert terminal(r, _ctx()).item() == pytest.approx(2 * 9.0)
 
 
 def test_empty_and_invalid_terms():
@@ -69,20 +78,35 @@ def test_empty_and_invalid_terms():
         TaskCost.from_spec({"foot_clearance": 1.0})
     with pytest.raises(ValueError, match="weight must be"):
         CostTerm("heading", -1.0)
+    with pytest.raises(ValueError, match="has no parameter"):  # a typo in a parameter is refused, not ignored
+        TaskCost.from_spec({"lateral_position": {"weight": 1.0, "ydes": 0.3}})
+    with pytest.raises(ValueError, match="needs parameter"):  # a required input missing: refused at build
+        TaskCost.from_spec({"base_height": 100.0})
 
 
 def test_velocity_tracking_in_heading_frame():
     r = _rollout(N=1, T=1)
     r.qpos[0, 0, 3:7] = _yaw_quat(math.pi / 2)  # facing +y
     r.qvel[0, 0, 0:2] = torch.tensor([0.1, 0.8])  # world velocity: mostly forward for this heading
-    per_step = COST_TERMS["velocity_tracking"](r, r.qpos0, command=(1.0, 0.0, 0.0))
+    per_step = COST_TERMS["velocity_tracking"](r, _ctx(command=(1.0, 0.0, 0.0)))  # the prior's command
     # heading frame: forward 0.8, lateral -0.1
     assert per_step.item() == pytest.approx((0.8 - 1.0) ** 2 + 0.1**2, rel=1e-5)
+    explicit = COST_TERMS["velocity_tracking"](r, _ctx(), command=(1.0, 0.0, 0.0))
+    assert explicit.item() == pytest.approx(per_step.item())
+
+
+def test_time_varying_reference_for_any_parameter():
+    """A PiecewiseLinear parameter is evaluated at the rollout's times: a lane change's y_des(t)."""
+    r = _rollout(N=1)
+    r.time = torch.tensor([0.0, 1.0, 2.0])
+    y_des = PiecewiseLinear((0.0, 2.0), (0.0, 0.4))
+    per_step = CostTerm("lateral_position", 1.0, {"y_des": y_des}).evaluate(r, _ctx())
+    torch.testing.assert_close(per_step[0], torch.tensor([0.0, 0.2, 0.4]) ** 2)
 
 
 def test_running_cost_is_per_paper_step_at_any_rollout_dt():
     """The same linear drift sampled by 10 steps of 0.002 s or 5 of 0.004 s: about the same S (Riemann sums)."""
-    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    cost = get_task("straight_walk").cost()
     totals = {}
     for dt, T in ((0.002, 10), (0.004, 5)):
         times = dt * torch.arange(1, T + 1)
@@ -91,6 +115,6 @@ def test_running_cost_is_per_paper_step_at_any_rollout_dt():
         qpos[0, :, 1] = 2.0 * times  # y drifts at 2 m/s
         r = Rollout(qpos, torch.zeros(1, T, 35), torch.zeros(1, T, 29), times, qpos[0, 0] * 0, torch.zeros(35),
                     dt=dt)
-        totals[dt] = float(cost(r, torch.zeros(36))[0])
+        totals[dt] = float(cost(r, _ctx(T=T))[0])
     # right Riemann sums of 25 y(t)^2 per 0.002 s: 0.154 and 0.176 (without the step weight dt 0.004 gave 0.088)
     assert totals[0.002] == pytest.approx(0.154, rel=1e-4) and totals[0.004] == pytest.approx(0.176, rel=1e-4)

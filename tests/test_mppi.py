@@ -1,13 +1,15 @@
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
 
 from rgb_warp import spline
-
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, Plan, effective_sample_size, importance_weights
+
+SUM = lambda r, ctx: r.qpos.sum(dim=(1, 2))  # noqa: E731
 
 
 def test_importance_weights_stable_and_exact():
@@ -57,10 +59,17 @@ class ScriptedBackend(RolloutBackend):
     name = "scripted"
 
     def __init__(self, num_samples, horizon_steps, nan_rows=()):
-        self.num_samples, self.horizon_steps, self.device, self.timestep = num_samples, horizon_steps, torch.device("cpu"), 0.002
+        self.num_samples, self.horizon_steps = num_samples, horizon_steps
+        self.device, self.timestep = torch.device("cpu"), 0.002
+        self.model = SimpleNamespace(nq=3, nu=3)
         self.nan_rows = list(nan_rows)
+        self.seen = []
 
-    def rollout(self, state, targets):
+    def load_state(self, state):
+        state.validate()
+
+    def run_loaded(self, targets):
+        self.seen.append(targets.clone())
         qpos = targets.clone()
         qpos[self.nan_rows] = torch.nan
         return Rollout(qpos, torch.zeros_like(qpos), targets, torch.arange(1, self.horizon_steps + 1) * 0.002,
@@ -71,38 +80,35 @@ STATE = SimState(0.0, np.zeros(3), np.zeros(3), np.zeros(0), np.zeros(3))
 RANGE = torch.tensor([[-1.0, 1.0]] * 3)
 
 
-def _planner(N=64, nan_rows=(), **kw):
+def _planner(N=64, nan_rows=(), cost=SUM, **kw):
     cfg = MPPIConfig(num_samples=N, horizon=0.02, num_knots=2, sigma=0.3, **kw)
-    return KnotMPPI(cfg, ScriptedBackend(N, 10, nan_rows), ["a", "b", "c"], RANGE)
+    return KnotMPPI(cfg, ScriptedBackend(N, 10, nan_rows), ["a", "b", "c"], RANGE, cost)
 
 
 def test_samples_include_prior_and_rollouts_respect_limits():
     planner = _planner()
     mean = torch.tensor([[0.9, 0.0, -0.95]] * 2)
-    seen = []
-    rollout = planner.backend.rollout
-    planner.backend.rollout = lambda state, targets: seen.append(targets) or rollout(state, targets)
-    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    plan = planner.plan(STATE, mean)
+    seen = planner.backend.seen
     torch.testing.assert_close(seen[0][0], spline.interpolate(mean, planner.W))  # sample 0 is the prior
     assert torch.all(seen[0] <= 1.0) and torch.all(seen[0] >= -1.0)  # executed targets inside the range
     assert torch.all(plan.knots <= 1.0) and torch.all(plan.knots >= -1.0)
-    eps = planner.sample(mean)
+    eps = planner.sampler(mean)
     assert torch.all(eps[0] == 0) and eps[1:].std() > 0.1
 
 
 def test_equal_costs_near_a_limit_do_not_drift():
     """Zero-mean noise: with all costs equal the update stays at the mean, even next to a joint limit
     (clipping the samples instead pulled it ~0.1 away here)."""
-    planner = _planner(N=4096, temperature=1e9)
+    planner = _planner(N=4096, temperature=1e9, cost=lambda r, ctx: torch.zeros(r.qpos.shape[0]))
     mean = torch.tensor([[0.95, 0.0, -0.95]] * 2)
-    plan = planner.plan(STATE, mean, lambda r: torch.zeros(r.qpos.shape[0]))
+    plan = planner.plan(STATE, mean)
     torch.testing.assert_close(plan.knots, mean, atol=0.02, rtol=0)
 
 
 def test_update_moves_toward_low_cost():
-    planner = _planner(temperature=1.0, iterations=4)
-    mean = torch.zeros(2, 3)
-    plan = planner.plan(STATE, mean, lambda r: ((r.qpos - 0.5) ** 2).sum(dim=(1, 2)))
+    planner = _planner(temperature=1.0, iterations=4, cost=lambda r, ctx: ((r.qpos - 0.5) ** 2).sum(dim=(1, 2)))
+    plan = planner.plan(STATE, torch.zeros(2, 3))
     assert torch.all(plan.knots > 0.1)  # pulled toward 0.5 on every joint and knot
     assert 1.0 < plan.ess < 64
 
@@ -111,9 +117,9 @@ def test_uniform_weights_give_mean_of_noise():
     planner = _planner(temperature=1e9)
     mean = torch.zeros(2, 3)
     planner.generator.manual_seed(5)
-    eps = planner.sample(mean)
+    eps = planner.sampler(mean)
     planner.generator.manual_seed(5)
-    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    plan = planner.plan(STATE, mean)
     torch.testing.assert_close(plan.knots, eps.mean(0))
     assert plan.ess == pytest.approx(64, rel=1e-4)
 
@@ -121,37 +127,56 @@ def test_uniform_weights_give_mean_of_noise():
 def test_all_diverged_returns_prior_and_counts():
     planner = _planner(N=8, nan_rows=list(range(8)))
     mean = torch.full((2, 3), 0.25)
-    plan = planner.plan(STATE, mean, lambda r: r.qpos.sum(dim=(1, 2)))
+    plan = planner.plan(STATE, mean)
     assert plan.all_diverged and torch.equal(plan.knots, mean)
     assert planner.stats.all_diverged_events == 1 and planner.stats.diverged_rollouts == 8
 
 
 def test_some_diverged_do_not_poison_update():
     planner = _planner(N=16, nan_rows=[3, 7])
-    plan = planner.plan(STATE, torch.zeros(2, 3), lambda r: r.qpos.sum(dim=(1, 2)))
+    plan = planner.plan(STATE, torch.zeros(2, 3))
     assert torch.all(torch.isfinite(plan.knots)) and plan.num_diverged == 2
     assert torch.isinf(plan.costs[3]) and torch.isinf(plan.costs[7])
 
 
-def test_plan_is_time_stamped():
-    planner = _planner()
-    plan = planner.plan(STATE, torch.zeros(2, 3), lambda r: r.qpos.sum(dim=(1, 2)))
-    plan.knots = torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
-    plan.t0 = 1.0
-    torch.testing.assert_close(plan.target_at(1.01), torch.tensor([0.5, 1.0, 1.5]))
-    torch.testing.assert_close(plan.target_at(5.0), torch.tensor([1.0, 2.0, 3.0]))  # held past the horizon
+def test_plan_is_time_stamped_and_held_past_its_horizon():
+    plan = Plan(1.0, torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]]), torch.tensor([0.0, 0.02]), "linear",
+                np.zeros(3, np.float32))
+    table = plan.targets(1.0, 0.002, 12)
+    np.testing.assert_allclose(table[5], [0.5, 1.0, 1.5], rtol=1e-6)
+    np.testing.assert_allclose(table[11], [1.0, 2.0, 3.0])  # held past the last knot
 
 
-def test_correction_table_matches_pointwise_evaluation():
-    """The async loop's per-step table (cached host matrices) equals correction_at at every physics step."""
+def test_targets_table_matches_shifted_knots():
+    """The world's per-step table (cached host matrices) agrees with the warm start's shifted knots."""
     gen = torch.Generator().manual_seed(0)
-    knots, base = torch.randn(3, 4, generator=gen), torch.randn(3, 4, generator=gen)
-    plan = Plan(0.314, knots, torch.tensor([0.0, 0.01, 0.02]), "cubic", base=base)
-    table = plan.corrections(0.316, 0.002, 12)
-    for k in range(12):
-        torch.testing.assert_close(table[k], plan.correction_at(0.316 + 0.002 * k))
-    torch.testing.assert_close(table[-1], knots[-1] - base[-1])  # past the last knot: held
-    torch.testing.assert_close(plan.shifted_knots(0.324)[0], plan.target_at(0.324))
+    plan = Plan(0.314, torch.randn(3, 4, generator=gen), torch.tensor([0.0, 0.01, 0.02]), "cubic",
+                np.zeros(4, np.float32))
+    table = plan.targets(0.316, 0.002, 12)
+    shifted = plan.shifted_knots(0.316)
+    np.testing.assert_allclose(table[0], shifted[0].numpy(), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(table[5], shifted[1].numpy(), rtol=1e-6, atol=1e-7)
+
+
+def test_cost_context_carries_prior_targets_and_command():
+    seen = {}
+
+    def cost(rollout, ctx):
+        seen.update(prior=ctx.prior_targets.clone(), command=ctx.command.clone(), start=ctx.start_qpos.clone())
+        return rollout.qpos.sum(dim=(1, 2))
+
+    planner = _planner(cost=cost)
+    planner.reset(np.array([1.0, 2.0, 3.0]))
+    prior = torch.tensor([[0.1, 0.2, 0.3]] * 2)
+    planner.plan(STATE, torch.zeros(2, 3), prior, command=(0.5, 0.0, 0.25))
+    torch.testing.assert_close(seen["prior"], prior[0].expand(10, 3))
+    torch.testing.assert_close(seen["command"], torch.tensor([0.5, 0.0, 0.25]))
+    torch.testing.assert_close(seen["start"], torch.tensor([1.0, 2.0, 3.0]))
+
+
+def test_wrong_knot_shape_is_refused():
+    with pytest.raises(ValueError, match="knots x joints"):
+        _planner().plan(STATE, torch.zeros(3, 3))
 
 
 def test_spread_temperature_is_scale_free():

@@ -8,7 +8,7 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 
-from rgb_warp.controller import RLController
+from rgb_warp.controllers import RLController
 from rgb_warp.prior import GaitClock, Policy, PolicyFileError, build_observation, quat_rotate_inverse
 from rgb_warp.robot import standing_state
 
@@ -122,7 +122,8 @@ def _write_policy(path, obs_size=100, act_size=29, meta=None):
 def _meta(n):
     import json
 
-    return {"dof_names": json.dumps([f"j{i}" for i in range(n)]), "kp": json.dumps([1.0] * n), "kd": json.dumps([0.1] * n)}
+    return {"dof_names": json.dumps([f"j{i}" for i in range(n)]), "kp": json.dumps([1.0] * n),
+            "kd": json.dumps([0.1] * n)}
 
 
 def test_bad_policy_files_are_rejected(tmp_path, info):

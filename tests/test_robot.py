@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from rgb_warp.controller import RLController
+from rgb_warp.controllers import RLController
 from rgb_warp.robot import build_model, standing_state
 
 

@@ -12,11 +12,11 @@ import torch
 
 from rgb_warp.backends.base import SimState
 from rgb_warp.backends.mujoco import MujocoBackend
-from rgb_warp.controller import RLController
-from rgb_warp.costs import TaskCost
-from rgb_warp.experiments import get_experiment
+from rgb_warp.controllers import RLController
+from rgb_warp.costs import CostContext
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.robot import standing_state
+from rgb_warp.tasks import get_task
 
 warp_backend = pytest.importorskip("rgb_warp.backends.warp")
 N, T = 4, 10
@@ -63,11 +63,17 @@ def test_parity_rollouts(backends, start_states, info, name):
     torch.testing.assert_close(rw.qvel.cpu(), rm.qvel, atol=QVEL_TOL, rtol=0)
     # every cost feature: the straight-walk and squat costs, per sample
     for exp in ("straight_walk", "squat"):
-        cost = TaskCost.from_spec(get_experiment(exp).costs)
+        cost = get_task(exp).cost()
         start = torch.as_tensor(start_states["standing"].qpos, dtype=torch.float32)
-        sw = cost(rw, start.to(rw.qpos.device)).cpu()
-        sm = cost(rm, start)
+        sw = cost(rw, _context(start, rw.qpos.device)).cpu()
+        sm = cost(rm, _context(start, "cpu"))
         torch.testing.assert_close(sw, sm, atol=1e-4, rtol=1e-3)
+
+
+def _context(start: torch.Tensor, device) -> CostContext:
+    zeros = torch.zeros(29, device=device)
+    return CostContext(start.to(device), torch.zeros(3, device=device), torch.zeros(T, 29, device=device), zeros,
+                       zeros, zeros + torch.inf)
 
 
 @pytest.mark.slow
@@ -88,26 +94,24 @@ def test_parity_same_mppi_choice(backends, start_states, info):
     """The same MPPI update with either backend ranks samples alike and picks the same best sample."""
     warp, ref = backends
     state = start_states["walking_600"]
-    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
+    cost = get_task("straight_walk").cost()
     # the same knot noise for both (CPU and CUDA generators differ for one seed); sample 0 is the mean
     noise = 0.2 * torch.randn(N, 2, 29, generator=torch.Generator().manual_seed(7))
     noise[0] = 0.0
     results = []
     for backend in (warp, ref):
-        planner = KnotMPPI(MPPIConfig(num_samples=N, sigma=0.2), backend, info.joint_names,
-                           torch.tensor(info.joint_range))
         on_device = noise.to(backend.device)
-        planner.sample = lambda mean, eps=on_device: eps
-        start = torch.zeros(36, device=backend.device)
+        planner = KnotMPPI(MPPIConfig(num_samples=N, sigma=0.2), backend, info.joint_names,
+                           torch.tensor(info.joint_range), cost, sampler=lambda mean, eps=on_device: eps)
         mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
-        plan = planner.plan(state, mean, lambda r, start=start: cost(r, start))
+        plan = planner.plan(state, mean)
         if backend is warp:
             assert planner.graph_mode == {"cuda": "plan", "cpu": "horizon"}[backend.device.type]
         results.append(plan.costs.cpu())
     cw, cm = results
     assert int(cw.argmin()) == int(cm.argmin())
     assert torch.equal(torch.argsort(cw), torch.argsort(cm))
-    assert float((cm.max() - cm.min())) > 10 * float((cw - cm).abs().max())  # differences far below the spread
+    assert float(cm.max() - cm.min()) > 10 * float((cw - cm).abs().max())  # differences far below the spread
 
 
 def test_capacity_is_sized_from_model(model):
@@ -133,23 +137,21 @@ def test_graphed_plan_matches_eager_plan(model, start_states, info):
     """The captured planning iteration (spline, rollout, cost, weights, update) gives the eager result for the
     same noise, and its noise (drawn inside the graph) is fresh on every replay."""
     state = start_states["walking_600"]
-    cost = TaskCost.from_spec(get_experiment("straight_walk").costs)
-    start = torch.zeros(36, device="cuda")
-    cost_fn = lambda r: cost(r, start)
+    cost = get_task("straight_walk").cost()
     mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
     noise = (0.2 * torch.randn(64, 2, 29, generator=torch.Generator().manual_seed(3))).cuda()
     knots = {}
     for capture in (True, False):
         backend = warp_backend.WarpBackend(model, 64, T, device="cuda")
         planner = KnotMPPI(MPPIConfig(num_samples=64), backend, info.joint_names, torch.tensor(info.joint_range),
-                           capture_plan=capture)
-        planner.sample = lambda m: noise
-        knots[capture] = planner.plan(state, mean, cost_fn).knots.cpu()
+                           cost, sampler=lambda m: noise, capture_plan=capture)
+        knots[capture] = planner.plan(state, mean).knots.cpu()
         assert planner.graph_mode == ("plan" if capture else "horizon")
     torch.testing.assert_close(knots[True], knots[False], atol=1e-4, rtol=0)
     assert not torch.allclose(knots[True], mean)  # the update did something
     backend = warp_backend.WarpBackend(model, 64, T, device="cuda")
-    planner = KnotMPPI(MPPIConfig(num_samples=64, seed=3), backend, info.joint_names, torch.tensor(info.joint_range))
-    first, second = (planner.plan(state, mean, cost_fn) for _ in range(2))
+    planner = KnotMPPI(MPPIConfig(num_samples=64, seed=3), backend, info.joint_names, torch.tensor(info.joint_range),
+                       cost)
+    first, second = (planner.plan(state, mean) for _ in range(2))
     assert planner.graph_mode == "plan"
     assert torch.isfinite(first.costs).all() and not torch.equal(first.costs, second.costs)

@@ -1,8 +1,10 @@
-"""The rollout-backend interface: N open-loop rollouts of T physics steps from one state."""
+"""The rollout-backend protocol: what a planner may ask of a physics engine."""
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -20,7 +22,7 @@ class SimState:
     qacc_warmstart: np.ndarray
 
     @classmethod
-    def from_data(cls, data: mujoco.MjData) -> "SimState":
+    def from_data(cls, data: mujoco.MjData) -> SimState:
         return cls(
             float(data.time), data.qpos.copy(), data.qvel.copy(), data.act.copy(), data.qacc_warmstart.copy()
         )
@@ -55,9 +57,21 @@ class Rollout:
 
 
 class RolloutBackend(ABC):
-    """rollout(state, targets [N, T, J]) -> Rollout, everything on ``self.device``."""
+    """N open-loop rollouts of T physics steps from one state, everything on ``self.device``.
+
+    What the planner calls:
+    - ``load_state(state)``: the start state of the next rollouts (validated: a NaN state is refused);
+    - ``run_loaded(targets [N, T, J]) -> Rollout`` from the loaded state (its tensors may be views of the
+      backend's buffers, valid until the next rollout);
+    - ``capture_plan(iterate, generator)``: optional; capture ``iterate(run_loaded)`` (a whole planning
+      iteration) as one graph and return its replay function, or None where the backend cannot;
+    - ``graph_mode``: what the backend replays by itself ("horizon" or "none");
+    - ``close()``: free threads and device buffers.
+    ``rollout(state, targets)`` is load + run with outputs that stay valid (tests, profiling).
+    """
 
     name: str = "base"
+    graph_mode: str = "none"
 
     def __init__(self, model: mujoco.MjModel, num_samples: int, horizon_steps: int, device: str | torch.device):
         if num_samples < 1:
@@ -76,7 +90,20 @@ class RolloutBackend(ABC):
             raise ValueError(f"targets have shape {tuple(targets.shape)}, backend expects {expected}")
 
     @abstractmethod
-    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout: ...
+    def load_state(self, state: SimState) -> None: ...
 
-    def close(self) -> None:
+    @abstractmethod
+    def run_loaded(self, targets: torch.Tensor) -> Rollout: ...
+
+    def capture_plan(self, iterate: Callable[[Callable[[torch.Tensor], Rollout]], Any],
+                     generator: torch.Generator) -> Callable[[], Any] | None:
+        return None
+
+    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
+        self.load_state(state)
+        r = self.run_loaded(targets)
+        return Rollout(r.qpos.clone(), r.qvel.clone(), targets, r.time.clone(), r.qpos0.clone(), r.qvel0.clone(),
+                       r.overflow, r.dt)
+
+    def close(self) -> None:  # noqa: B027  (optional: most backends hold nothing to free)
         pass

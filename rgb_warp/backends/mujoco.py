@@ -27,6 +27,11 @@ class MujocoBackend(RolloutBackend):
         self._controls = np.empty((num_samples, horizon_steps, model.nu))
         self._qpos_slice = slice(1, 1 + model.nq)  # FULLPHYSICS = [time, qpos, qvel, act, ...]
         self._qvel_slice = slice(1 + model.nq, 1 + model.nq + model.nv)
+        self._state: SimState | None = None
+
+    def load_state(self, state: SimState) -> None:
+        state.validate()
+        self._state = state
 
     def _initial_state(self, state: SimState) -> np.ndarray:
         d = self._scratch
@@ -35,9 +40,11 @@ class MujocoBackend(RolloutBackend):
         mujoco.mj_getState(self.model, d, out, STATE_SPEC)
         return out
 
-    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
+    def run_loaded(self, targets: torch.Tensor) -> Rollout:
         self._check_targets(targets)
-        state.validate()
+        state = self._state
+        if state is None:
+            raise RuntimeError("MujocoBackend.run_loaded before load_state")
         self._controls[:] = targets.detach().cpu().numpy()
         self._pool.rollout(
             self.model,

@@ -8,8 +8,8 @@ from Python. Buffer overflows are flagged per world after the rollout (the plann
 from __future__ import annotations
 
 import gc
-import logging
 import threading
+import warnings
 
 import mujoco
 import numpy as np
@@ -17,12 +17,10 @@ import torch
 import warp as wp
 
 wp.config.log_level = wp.LOG_WARNING  # no init banner, no line per compiled module (warnings still show)
-import mujoco_warp as mjw  # noqa: E402
+import mujoco_warp as mjw  # noqa: E402, I001
 
-from rgb_warp import kernels
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
-
-log = logging.getLogger(__name__)
+from rgb_warp import kernels  # noqa: E402
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState  # noqa: E402
 
 # Overflows that make a world's physics wrong (solver iteration limits are not among them).
 BUFFER_OVERFLOWS = int(
@@ -72,7 +70,7 @@ class WarpBackend(RolloutBackend):
         device = device or default_device()
         super().__init__(model, num_samples, horizon_steps, device)
         wp.init()
-        self.wp_device = wp.get_device("cuda:%d" % (self.device.index or 0) if self.device.type == "cuda" else "cpu")
+        self.wp_device = wp.get_device(f"cuda:{self.device.index or 0}" if self.device.type == "cuda" else "cpu")
         auto_con, auto_j = contact_capacity(model)
         self.nconmax, self.njmax = nconmax or auto_con, njmax or auto_j
         N, T = num_samples, horizon_steps
@@ -107,7 +105,6 @@ class WarpBackend(RolloutBackend):
         self.solver_niter = wp.to_torch(self.d.solver_niter)  # per world, of the last step (profiling)
         self._time_offsets = self.timestep * torch.arange(1, T + 1, dtype=torch.float32, device=self.device)
         self.graph = None
-        self.graph_enabled = False
         if use_graph:
             self._capture()
 
@@ -133,16 +130,48 @@ class WarpBackend(RolloutBackend):
                 with wp.ScopedCapture(device=self.wp_device) as capture:
                     self._launch_horizon()
             self.graph = capture.graph
-            self.graph_enabled = True
         except Exception as exc:  # capture can fail for driver/feature reasons: say so, run eagerly
-            log.warning("MuJoCo Warp: graph capture FAILED (%s); falling back to eager launches", exc)
-            print(f"WARNING: graph capture failed on {self.wp_device} ({exc}); the Warp backend runs eagerly (slower)")
-            self.graph, self.graph_enabled = None, False
+            warnings.warn(f"MuJoCo Warp: graph capture failed on {self.wp_device} ({exc}); the Warp backend runs "
+                          f"eagerly (slower)", RuntimeWarning, stacklevel=2)
+            self.graph = None
 
     @property
-    def capturable(self) -> bool:
-        """Whether a caller may capture this backend's kernels in its own CUDA graph (see KnotMPPI)."""
-        return self.wp_device.is_cuda
+    def graph_mode(self) -> str:
+        return "horizon" if self.graph is not None else "none"
+
+    def capture_plan(self, iterate, generator):
+        """Capture ``iterate(run)`` (a whole planning iteration: torch and Warp on one stream) as one CUDA graph
+        from the loaded state; returns its replay function (giving iterate's outputs), or None on the CPU or if
+        the capture fails (said loudly; the horizon graph still serves)."""
+        if not self.wp_device.is_cuda:
+            return None
+        gc.collect()  # an unreachable older graph (a previous planner's) must not be freed mid-capture
+        try:
+            stream = torch.cuda.Stream(device=self.device)
+            stream.wait_stream(torch.cuda.current_stream(self.device))
+            with torch.cuda.stream(stream):  # warm-up: lazy inits must not happen during capture
+                for _ in range(2):
+                    iterate(self.run_loaded)
+            torch.cuda.current_stream(self.device).wait_stream(stream)
+            graph = torch.cuda.CUDAGraph()
+            graph.register_generator_state(generator)  # the seeded noise generator advances on each replay
+            wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
+            with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
+                wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
+                try:
+                    outputs = iterate(lambda targets: self._run(targets, replay=False))
+                finally:
+                    wp.capture_end(stream=wp_stream)
+        except Exception as exc:
+            warnings.warn(f"capturing the planning iteration as one CUDA graph failed ({exc!r}); planning with "
+                          f"graph mode '{self.graph_mode}'", RuntimeWarning, stacklevel=2)
+            return None
+
+        def replay():
+            graph.replay()
+            return outputs
+
+        return replay
 
     def load_state(self, state: SimState) -> None:
         """Copy the plan's start state to the device (the only host->device transfer of a plan)."""
@@ -156,10 +185,14 @@ class WarpBackend(RolloutBackend):
         if self._state_copied is not None:
             self._state_copied.record()
 
-    def run_loaded(self, targets: torch.Tensor, replay: bool = True) -> Rollout:
-        """Roll out from the loaded state; device-only, so it can itself be captured (replay=False).
+    def run_loaded(self, targets: torch.Tensor) -> Rollout:
+        """Roll out from the loaded state (device-only). The returned tensors are views of the backend's buffers,
+        valid until the next rollout."""
+        self._check_targets(targets)
+        return self._run(targets, replay=True)
 
-        The returned tensors are views of the backend's buffers, valid until the next rollout."""
+    def _run(self, targets: torch.Tensor, replay: bool) -> Rollout:
+        """replay=False inside a caller's capture: launch the kernels themselves on Warp's capturing stream."""
         self._targets.copy_(targets)
         if self.device.type == "cuda" and not replay:
             self._launch_horizon()  # inside the caller's capture: keep Warp's (capturing) scoped stream
@@ -186,10 +219,3 @@ class WarpBackend(RolloutBackend):
             wp.capture_launch(self.graph)
         else:
             self._launch_horizon()
-
-    def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
-        self._check_targets(targets)
-        self.load_state(state)
-        r = self.run_loaded(targets)
-        return Rollout(r.qpos.clone(), r.qvel.clone(), targets, r.time, r.qpos0.clone(), r.qvel0.clone(), r.overflow,
-                       r.dt)

@@ -1,0 +1,127 @@
+"""Asynchronous RGB, as in the paper's implementation: planners in their own threads beside a real-time world."""
+from __future__ import annotations
+
+import threading
+import time
+from contextlib import ExitStack, nullcontext
+
+import mujoco
+import numpy as np
+import torch
+
+from rgb_warp.backends.base import SimState
+from rgb_warp.controllers.realtime import real_time_process
+from rgb_warp.controllers.rgb import AppliedPlan, RGBController
+from rgb_warp.mppi import KnotMPPI, PlannerStats
+
+
+class AsyncRGB(RGBController):
+    """Each planner thread plans from the newest world state it has not planned from; each finished plan is
+    applied at once (see RGBController for how). Use with a real-time loop.
+
+    Several planners (own backend, own CUDA stream) stagger and deliver up to K x the update rate of one while
+    each plan keeps one planner's latency (on a GPU at small N most of a plan is launch latency, not work).
+    A plan that finishes after one from a newer state is dropped.
+    """
+
+    def reset(self, data: mujoco.MjData) -> None:
+        self.end_episode()
+        super().reset(data)
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._snapshot: tuple | None = None  # (sequence, state, prior target, its generation, command)
+        self._taken = 0  # sequence number of the newest snapshot a planner took
+        self._error: BaseException | None = None
+        self._threads: list[threading.Thread] = []
+        if not self.active:
+            return
+        self._prime(SimState.from_data(data))
+        self._process_settings = ExitStack()  # undone in end_episode()
+        self._process_settings.enter_context(real_time_process())
+        for k, planner in enumerate(self.planners):
+            thread = threading.Thread(target=self._work, args=(planner,), name=f"rgb-planner-{k}", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    @property
+    def running_threads(self) -> int:
+        return len(self._threads)
+
+    def _prime(self, state: SimState) -> None:
+        """One discarded plan per planner before the world starts: CUDA-graph capture (and compilation) must
+        not eat into the real-time episode, and two threads must not capture at once."""
+        knots = torch.as_tensor(self.prior.q_des, dtype=torch.float32).expand(self.planner.config.num_knots, -1)
+        for planner in self.planners:
+            planner.plan(state, knots, knots, self.prior.current_command)
+            planner.stats = PlannerStats()
+
+    def warm_start_source(self):
+        with self._cond:  # the planner threads hand plans over under this lock
+            return self._warm
+
+    def _next_snapshot(self) -> tuple | None:
+        with self._cond:
+            while not self._stop.is_set():
+                if self._snapshot is not None and self._snapshot[0] > self._taken:
+                    self._taken = self._snapshot[0]
+                    return self._snapshot[1:]
+                self._cond.wait(timeout=0.1)
+        return None
+
+    def _work(self, planner: KnotMPPI) -> None:
+        # own stream: the planners' graphs run concurrently on the GPU (torch's current stream is per thread)
+        stream = torch.cuda.stream(torch.cuda.Stream(planner.device)) if planner.device.type == "cuda" else None
+        try:
+            with stream or nullcontext():
+                while True:
+                    cycle_start = time.perf_counter()
+                    if (snapshot := self._next_snapshot()) is None:
+                        break
+                    plan_start = time.perf_counter()
+                    applied = self.make_plan(planner, *snapshot)
+                    plan_end = time.perf_counter()
+                    self._hand_over(applied, cycle_start, plan_start, plan_end)
+        except BaseException as exc:  # surfaced in act(): a dead planner must not go unnoticed
+            self._error = exc
+
+    def _hand_over(self, applied: AppliedPlan, cycle_start: float, plan_start: float, plan_end: float) -> None:
+        # where a planner's cycle goes: waiting for a newer world state, the plan (with its warm start), the rest
+        self.stats.planner_cycles.append((plan_start - cycle_start, plan_end - plan_start,
+                                          time.perf_counter() - cycle_start))
+        with self._cond:
+            if self._latest is not None and applied.plan.t0 < self._latest.plan.t0:
+                self.stats.superseded_plans += 1
+                return
+            self._latest = applied
+            self._warm = applied.plan
+            self.stats.plan_done_wall.append(time.perf_counter())
+
+    def act(self, data: mujoco.MjData) -> np.ndarray:
+        if self._error is not None:
+            raise RuntimeError("the asynchronous planner thread failed") from self._error
+        q_rl = self.prior.act(data)
+        if not self.active:
+            return q_rl
+        with self._cond:
+            sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
+            self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
+                              self.prior.current_command)
+            latest = self._latest
+            self._cond.notify()
+        return self.apply(latest, data.time, q_rl)
+
+    def end_episode(self) -> None:
+        """Stop the planner threads and undo the process-wide settings (the world loop calls this)."""
+        threads = getattr(self, "_threads", [])
+        if threads:
+            self._stop.set()
+            with self._cond:
+                self._cond.notify_all()
+            for thread in threads:
+                thread.join(timeout=5.0)
+            self._threads = []
+            self._process_settings.close()
+
+    def close(self) -> None:
+        self.end_episode()
+        super().close()

@@ -1,0 +1,119 @@
+"""What the synchronous and the asynchronous RGB controllers share: the prior, the planners, warm starts, how a
+plan is applied, and the episode's planner statistics."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import torch
+
+from rgb_warp.backends.base import SimState
+from rgb_warp.controllers.rl import RLController
+from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
+
+
+@dataclass
+class RGBStats:
+    """One episode's planner figures (wall and simulated seconds)."""
+
+    plan_times: list[float] = field(default_factory=list)  # simulated start time of each plan
+    plan_latencies: list[float] = field(default_factory=list)  # wall seconds per plan (with its warm start)
+    staleness: list[float] = field(default_factory=list)  # simulated age of the applied plan at each step
+    stale_steps: int = 0  # steps on the prior alone because the latest plan was older than its horizon
+    # asynchronous mode only
+    plan_done_wall: list[float] = field(default_factory=list)  # wall clock at each applied plan's completion
+    planner_cycles: list[tuple[float, float, float]] = field(default_factory=list)  # (wait, plan, cycle) wall s
+    superseded_plans: int = 0  # finished after a plan from a newer state: dropped
+
+
+@dataclass(frozen=True)
+class AppliedPlan:
+    plan: Plan
+    table: np.ndarray  # [steps, J] the refined targets at the plan's start + k physics steps
+
+
+class RGBController:
+    """RGB: the prior's target (50 Hz) is the mean of knot-MPPI, refined from the world's state.
+
+    One application rule for both loops: the world executes the latest plan's refined target at the current
+    time, shifted by how far the prior's target moved since the plan was made (so a plan that finished after
+    the prior stepped on corrects the new target instead of replaying the old one); a plan older than its
+    horizon is feedback on a past state and is not applied (the prior acts alone). With no active cost term
+    the controller is exactly RLController.
+
+    warm_start: between prior updates the next plan starts from the previous refined knots, time-shifted
+    (Algorithm 1 of the paper keeps z-bar across planner iterations until the prior overwrites it).
+    """
+
+    def __init__(self, prior: RLController, planners: list[KnotMPPI], active: bool, warm_start: bool = True):
+        if not planners:
+            raise ValueError("an RGB controller needs at least one planner")
+        if len({p.device for p in planners}) != 1:
+            raise ValueError(f"all planners of one controller must share a device, got {[p.device for p in planners]}")
+        self.prior = prior
+        self.planners = list(planners)
+        self.active = active
+        self.warm_start = warm_start
+        self.physics_dt = prior.physics_dt
+        self.horizon = planners[0].config.horizon
+        self._table_steps = int(np.floor(self.horizon / self.physics_dt + 1e-9)) + 1
+        self.stats = RGBStats()
+        self._latest: AppliedPlan | None = None
+        self._warm: Plan | None = None  # the plan the next warm start shifts
+
+    @property
+    def planner(self) -> KnotMPPI:
+        return self.planners[0]
+
+    def reset(self, data: mujoco.MjData) -> None:
+        self.prior.reset(data)
+        for planner in self.planners:
+            planner.reset(data.qpos)
+        self.stats = RGBStats()
+        self._latest = self._warm = None
+
+    def planner_stats(self) -> PlannerStats:
+        """The planners' statistics of this episode, merged."""
+        merged = PlannerStats()
+        for planner in self.planners:
+            merged = merged.merged(planner.stats)
+        return merged
+
+    def warm_start_source(self) -> Plan | None:
+        return self._warm
+
+    def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int) -> torch.Tensor:
+        """The next plan's mean: the previous plan shifted to start at t if it refined the same prior target
+        (a warm start), else the prior's knots."""
+        previous = self.warm_start_source()
+        if previous is None or not self.warm_start or previous.prior_step != generation:
+            return prior_knots
+        return previous.shifted_knots(t)
+
+    def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
+                  command: np.ndarray) -> AppliedPlan:
+        prior_knots = torch.as_tensor(prior_target, dtype=torch.float32).expand(planner.config.num_knots, -1)
+        start = time.perf_counter()
+        mean = self.mean_knots(state.time, prior_knots, generation)
+        plan = planner.plan(state, mean, prior_knots, command, prior_step=generation)
+        self.stats.plan_latencies.append(time.perf_counter() - start)
+        self.stats.plan_times.append(state.time)
+        return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps))
+
+    def apply(self, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
+        if applied is None:
+            return q_rl
+        age = t - applied.plan.t0
+        self.stats.staleness.append(age)
+        step = int(round(age / self.physics_dt))
+        if step >= len(applied.table):
+            self.stats.stale_steps += 1
+            return q_rl
+        return applied.table[step] + (q_rl - applied.plan.prior_target)
+
+    def close(self) -> None:
+        """Release the planners' backends (thread pools, device buffers)."""
+        for planner in self.planners:
+            planner.backend.close()

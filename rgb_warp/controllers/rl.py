@@ -1,0 +1,39 @@
+"""Pure RL: the policy's joint target at 50 Hz, held between policy steps."""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from rgb_warp.prior import POLICY_DT, Policy, PriorController
+from rgb_warp.schedules import CommandSchedule
+
+
+class RLController:
+    """The prior alone. ``command``: (vx, vy, wz) or a CommandSchedule; the policy gets the command of the
+    current time at each of its steps."""
+
+    def __init__(self, policy: Policy, q_default: np.ndarray, command, physics_dt: float):
+        self.policy = policy
+        self.q_default = q_default
+        self.command = command if isinstance(command, CommandSchedule) else CommandSchedule.constant(command)
+        self.physics_dt = physics_dt
+        self.decimation = int(round(POLICY_DT / physics_dt))
+        self.reset(None)
+
+    def reset(self, data: mujoco.MjData | None) -> None:
+        self.prior = PriorController(self.policy, self.q_default)
+        self.step_count = 0
+        self.generation = 0  # how many targets the policy has produced: which prior target q_des is
+        self.q_des = np.array(self.q_default, dtype=float)
+        self.current_command = np.asarray(self.command.first(), dtype=float)
+
+    def act(self, data: mujoco.MjData) -> np.ndarray:
+        if self.step_count % self.decimation == 0:
+            self.current_command = self.command(data.time)
+            self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command)
+            self.generation += 1
+        self.step_count += 1
+        return self.q_des
+
+    def close(self) -> None:
+        pass
