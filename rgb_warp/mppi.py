@@ -36,6 +36,11 @@ class MPPIConfig:
     # which keeps the weighting's sharpness independent of the cost scale of a task
     temperature_mode: str = option("absolute", choices=TEMPERATURE_MODES,
                                    help="spread: lambda is multiplied by the std of each plan's sample costs")
+    # robustness: the temperature rises (never falls) until the weights' effective sample size is at least this
+    # fraction of N, so that a large task error or a disturbance does not make the update greedy (ESS -> 1)
+    min_ess: float = option(0.0, parse=float, help="ESS floor as a fraction of N (0: the paper's fixed lambda)")
+    # robustness: a trust region on the update, |z* - z_mean| <= max_step per knot and joint (0: none)
+    max_step: float = option(0.0, parse=float, help="bound on the update per knot and joint [rad] (0: none)")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
@@ -58,6 +63,10 @@ class MPPIConfig:
             raise ValueError(f"temperature_mode must be one of {TEMPERATURE_MODES}, got {self.temperature_mode!r}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if not (self.max_step >= 0 and math.isfinite(self.max_step)):
+            raise ValueError(f"max_step must be >= 0 rad, got {self.max_step}")
+        if not 0.0 <= self.min_ess < 1.0:
+            raise ValueError(f"min_ess must be a fraction of N in [0, 1), got {self.min_ess}")
 
     def horizon_steps(self, dt: float) -> int:
         steps = int(round(self.horizon / dt))
@@ -93,6 +102,28 @@ def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "abs
     return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
 
 
+ESS_FLOOR_STEPS = 96  # candidate temperatures lambda x 2^(k/4): up to ~1.2e7 x lambda
+
+
+def ess_floor_weights(costs: torch.Tensor, temperature: float, min_ess: float, mode: str = "absolute"):
+    """Importance weights at the smallest candidate temperature >= lambda whose ESS >= min_ess (a count), all
+    candidates evaluated at once: branch-free on the device, so it can live in a captured CUDA graph."""
+    finite = torch.isfinite(costs)
+    if mode == "spread":
+        n = finite.sum().clamp_min(1)
+        mean = torch.where(finite, costs, 0.0).sum() / n
+        temperature = temperature * torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n).clamp_min(1e-12)
+    scales = 2.0 ** (torch.arange(ESS_FLOOR_STEPS, device=costs.device, dtype=costs.dtype) / 4)
+    s_min = torch.where(finite, costs, torch.inf).amin()
+    excess = torch.where(finite, costs - s_min, torch.inf)  # [N]
+    logits = -excess[None, :] / (temperature * scales[:, None])  # [K, N]
+    w = torch.nan_to_num(torch.softmax(logits, dim=-1), nan=0.0)
+    ess = 1.0 / (w**2).sum(-1).clamp_min(1e-30)
+    ok = ess >= min_ess
+    first = torch.where(ok.any(), ok.float().argmax(), torch.tensor(ESS_FLOOR_STEPS - 1, device=costs.device))
+    return w[first]
+
+
 def effective_sample_size(weights: torch.Tensor) -> float:
     s2 = float((weights**2).sum())
     return 1.0 / s2 if s2 > 0 else 0.0
@@ -102,14 +133,18 @@ class MPPIUpdate:
     """The update rule: importance weights of the costs, mean + sum_n w_n eps_n (the seam for new rules:
     any object with ``weights(costs) -> [N]`` and ``step(weights, eps) -> [H, J]``)."""
 
-    def __init__(self, temperature: float, mode: str = "absolute"):
-        self.temperature, self.mode = temperature, mode
+    def __init__(self, temperature: float, mode: str = "absolute", min_ess: float = 0.0, max_step: float = 0.0):
+        self.temperature, self.mode, self.min_ess = temperature, mode, min_ess  # min_ess: a sample count
+        self.max_step = max_step
 
     def weights(self, costs: torch.Tensor) -> torch.Tensor:
+        if self.min_ess > 1.0:
+            return ess_floor_weights(costs, self.temperature, self.min_ess, self.mode)
         return importance_weights(costs, self.temperature, self.mode)
 
     def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
-        return torch.einsum("n,nhj->hj", weights, eps)
+        step = torch.einsum("n,nhj->hj", weights, eps)
+        return step.clamp(-self.max_step, self.max_step) if self.max_step > 0 else step
 
 
 @dataclass
@@ -204,7 +239,8 @@ class KnotMPPI:
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
         self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator)
-        self.update = update or MPPIUpdate(config.temperature, config.temperature_mode)
+        self.update = update or MPPIUpdate(config.temperature, config.temperature_mode,
+                                           config.min_ess * config.num_samples, config.max_step)
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
         self.upper = joint_range[:, 1].to(self.device, torch.float32)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)

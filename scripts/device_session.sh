@@ -39,6 +39,8 @@ b = B.WarpBackend(s.planner_model, 128, 4)
 print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() - t))" > $OUT/kernel_cache.log 2>&1; grep -c "(cached)" $OUT/kernel_cache.log; grep -c "(compiled)" $OUT/kernel_cache.log; tail -1 $OUT/kernel_cache.log ;;
     diag1) timeout 120 python $REPO/scripts/diagnose_async.py --backend warp -N 128 --planner-dt 0.005 --threads 1 2>&1 | tail -18 ;;
     before_after) timeout 200 python $REPO/scripts/profile_throughput.py --levers "full, sensors on (before)" "fast (lean, pairs only, dt 0.005)" --samples 128 1024 8192 --plans 50 --warmup 3 --json $OUT/before_after.json > $OUT/before_after.log 2>&1; grep -E "N=|WARN|Error" $OUT/before_after.log ;;
+    robust) for v in ${VARIANTS:-"paper:" "ess05:--min-ess 0.05" "ess15:--min-ess 0.15"}; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-170} python $REPO/scripts/evaluate.py --suite robust --workers 8 ${v#*:} --out $OUT/robust_$name > $OUT/robust_$name.log 2>&1; echo "-- $v"; tail -2 $OUT/robust_$name.log | head -1; done ;;
+    async_quick) timeout 200 python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --duration 3 --out $OUT/async_quick > $OUT/async_quick.log 2>&1; grep -E "==|RMSE \[|rate|latency|fell|graph|WARN|Error" $OUT/async_quick.log; python -c "import json; r=json.load(open('$OUT/async_quick/results.json')); print([(x['experiment'], x['graph_mode'], x.get('update_rate_hz_mean')) for x in r['runs']])" ;;
     *) echo "unknown step $step" ;;
   esac
 done

@@ -18,7 +18,7 @@ class MujocoBackend(RolloutBackend):
 
     def __init__(self, model, num_samples, horizon_steps, device="cpu", nthread: int | None = None):
         super().__init__(model, num_samples, horizon_steps, device)
-        self.nthread = nthread or os.cpu_count() or 1
+        self.nthread = nthread or len(os.sched_getaffinity(0)) or 1  # the cores this process may use
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._datas = [mujoco.MjData(model) for _ in range(self.nthread)]
         self._scratch = mujoco.MjData(model)

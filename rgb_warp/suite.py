@@ -1,0 +1,214 @@
+"""The robustness suite: pure RL and RGB on the same seeds over priors x tasks x pushes, with a verdict per cell.
+
+A cell holds for RGB when it survives at least as often as pure RL and, where the task has a cost, tracks it
+better (its tracking metric's mean over the surviving episodes is lower than pure RL's).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from rgb_warp.disturbances import Push
+from rgb_warp.tasks import Task, get_task, lane_change, turn
+
+
+@dataclass(frozen=True)
+class Case:
+    prior: str
+    task: Task
+    push: str  # label of the disturbance ("none" or e.g. "left 30 N s @ 2.5 s")
+    seed: int
+
+    @property
+    def cell(self) -> tuple[str, str, str]:
+        return self.prior, self.task.name, self.push
+
+
+def push_label(push: Push | None) -> str:
+    if push is None:
+        return "none"
+    fx, fy, _ = push.force
+    direction = ("left" if fy > 0 else "right") if abs(fy) > abs(fx) else ("forward" if fx > 0 else "backward")
+    when = f"phase {push.phase:.2f} after {push.time:g} s" if push.phase is not None else f"{push.time:g} s"
+    return f"{direction} {push.impulse_ns:.0f} N s @ {when}"
+
+
+def _grid(priors, tasks, pushes, seeds) -> list[Case]:
+    cases = []
+    for prior, task, push, seed in itertools.product(priors, tasks, pushes, seeds):
+        episode = task if push is None else task.with_(pushes=task.pushes + (push,))
+        cases.append(Case(prior, episode, push_label(push), seed))
+    return cases
+
+
+def _short(name: str, duration: float) -> Task:
+    return replace(get_task(name), duration=duration)
+
+
+def smoke() -> list[Case]:
+    """The smallest case (CI): one prior, one short task with a push, one seed."""
+    return _grid(["fastsac"], [_short("straight_walk", 1.0)], [Push.impulse(0.5, 10.0, "left")], [0])
+
+
+def robust(seeds: int = 5) -> list[Case]:
+    """The CPU default: both priors, straight walk, a lane change and standing, with and without a lateral push."""
+    tasks = [_short("straight_walk", 4.0), lane_change(0.3, at=0.5, over=1.0, duration=4.0), _short("stand", 4.0)]
+    pushes = [None, Push.impulse(2.0, 30.0, "left")]
+    return _grid(["fastsac", "ppo"], tasks, pushes, range(seeds))
+
+
+def full(seeds: int = 5) -> list[Case]:
+    """The GPU grid: both priors x walks at 1.0 and 0.5 m/s, lane changes of +-0.1/0.3/0.5 m, turns both ways,
+    standing, the squat x no push and pushes of 10/20/40 N s left, right, forward, backward at two gait phases."""
+    tasks = [_short("straight_walk", 6.0), _short("slow_walk", 6.0), _short("stand", 6.0), get_task("squat")]
+    tasks += [lane_change(d, duration=6.0) for d in (-0.5, -0.3, -0.1, 0.1, 0.3, 0.5)]
+    tasks += [turn(0.5), turn(-0.5)]
+    pushes = [None] + [Push.impulse(3.0, impulse, direction, phase=phase)
+                       for impulse in (10.0, 20.0, 40.0) for direction in ("left", "right", "forward", "backward")
+                       for phase in (0.0, 0.5)]
+    return _grid(["fastsac", "ppo"], tasks, pushes, range(seeds))
+
+
+SUITES = {"smoke": smoke, "robust": robust, "full": full}
+
+
+def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", setups: dict | None = None) -> dict:
+    """One episode of ``case`` with controller ``kind`` (sync mode); the metrics dict of run_warp.py."""
+    from rgb_warp.config import LoopConfig
+    from rgb_warp.factory import load_setup, make_controller
+    from rgb_warp.loop import run_episode
+    from rgb_warp.metrics import episode_metrics, planner_metrics
+
+    setups = {} if setups is None else setups
+    if case.prior not in setups:
+        from rgb_warp.config import PlannerModelConfig
+
+        setups[case.prior] = load_setup(case.prior, planner=PlannerModelConfig().options())
+    setup = setups[case.prior]
+    controller = make_controller(setup, case.task, kind, replace(planner_config, seed=case.seed), backend,
+                                 LoopConfig(mode="sync"))
+    try:
+        traj = run_episode(setup.world, controller, case.task.duration, seed=case.seed, pushes=case.task.pushes)
+    finally:
+        controller.close()
+    metrics = episode_metrics(traj, case.task)
+    metrics.update(planner_metrics(controller))
+    metrics.update({"controller": kind, "seed": case.seed, "policy": case.prior, "push": case.push,
+                    "wall_time_s": traj.wall_time})
+    return metrics
+
+
+def _worker_init(cores_per_worker: int, counter) -> None:
+    """Pin each worker to its own cores: MuJoCo's rollout pool sizes itself from the affinity mask."""
+    import torch
+
+    torch.set_num_threads(1)
+    available = sorted(os.sched_getaffinity(0))
+    with counter.get_lock():
+        k, counter.value = counter.value, counter.value + 1
+    if len(available) >= 2 * cores_per_worker:
+        k %= len(available) // cores_per_worker
+        os.sched_setaffinity(0, available[k * cores_per_worker:(k + 1) * cores_per_worker])
+
+
+_SETUPS: dict = {}
+
+
+def _run_job(job):
+    case, kind, config, backend = job
+    return run_case(case, kind, config, backend, _SETUPS)
+
+
+def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None) -> list:
+    """Every case with pure RL and with RGB; returns the metrics of all episodes."""
+    jobs = [(case, kind, planner_config, backend) for case in cases for kind in ("rl", "rgb")]
+    if workers <= 1:
+        results = []
+        for job in jobs:
+            results.append(_run_job(job))
+            if progress:
+                progress(len(results), len(jobs), results[-1])
+        return results
+    import multiprocessing as mp
+
+    cores = max(1, len(os.sched_getaffinity(0)) // workers)
+    context = mp.get_context("spawn")
+    with context.Pool(workers, initializer=_worker_init, initargs=(cores, context.Value("i", 0))) as pool:
+        results = []
+        for result in pool.imap(_run_job, jobs):
+            results.append(result)
+            if progress:
+                progress(len(results), len(jobs), result)
+    return results
+
+
+def tracking_key(task: Task) -> str | None:
+    return task.tracking[0] if task.tracking and task.costs else None
+
+
+def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
+    """Per cell: survival of RL and RGB, the tracking metric's mean over surviving episodes, and whether it holds."""
+    cells: dict[tuple, dict] = {}
+    by_key = {(r["policy"], r["experiment"], r["push"], r["seed"], r["controller"]): r for r in runs}
+    for case in cases:
+        cell = cells.setdefault(case.cell, {"prior": case.prior, "task": case.task.name, "push": case.push,
+                                            "metric": tracking_key(case.task), "rl": [], "rgb": []})
+        for kind in ("rl", "rgb"):
+            cell[kind].append(by_key[(case.prior, case.task.name, case.push, case.seed, kind)])
+    rows = []
+    for cell in cells.values():
+        row = {k: cell[k] for k in ("prior", "task", "push", "metric")}
+        for kind in ("rl", "rgb"):
+            episodes = cell[kind]
+            alive = [e for e in episodes if not e["fell"]]
+            row[f"{kind}_survived"], row["episodes"] = len(alive), len(episodes)
+            values = [e[cell["metric"]] for e in alive] if cell["metric"] else []
+            row[f"{kind}_tracking"] = float(np.mean(values)) if values else math.nan
+        survives = row["rgb_survived"] >= row["rl_survived"]
+        tracks = row["metric"] is None or not (row["rgb_tracking"] >= row["rl_tracking"])  # nan (none alive): moot
+        row["holds"] = bool(survives and tracks)
+        rows.append(row)
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    lines = ["| prior | task | push | survived RL | survived RGB | metric | RL | RGB | holds |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        n = r["episodes"]
+        lines.append(f"| {r['prior']} | {r['task']} | {r['push']} | {r['rl_survived']}/{n} | {r['rgb_survived']}/{n}"
+                     f" | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | {r['rgb_tracking']:.4g} | "
+                     f"{'yes' if r['holds'] else '**no**'} |")
+    return "\n".join(lines)
+
+
+def heat_map(rows: list[dict], path) -> None:
+    """Survival of RL and RGB per cell, and RGB's tracking relative to RL's (log scale; < 1 is better)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [f"{r['prior']} | {r['task']} | {r['push']}" for r in rows]
+    survival = np.array([[r["rl_survived"] / r["episodes"], r["rgb_survived"] / r["episodes"]] for r in rows])
+    ratio = np.array([[r["rgb_tracking"] / r["rl_tracking"] if r["metric"] else np.nan] for r in rows])
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 0.35 * len(rows) + 1.5), width_ratios=[2, 1], sharey=True)
+    im = a.imshow(survival, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    a.set_xticks([0, 1], ["RL survival", "RGB survival"])
+    a.set_yticks(range(len(rows)), labels, fontsize=7)
+    for (i, j), v in np.ndenumerate(survival):
+        a.text(j, i, f"{v:.0%}", ha="center", va="center", fontsize=7)
+    fig.colorbar(im, ax=a, fraction=0.05)
+    im2 = b.imshow(np.log10(ratio), cmap="RdYlGn_r", vmin=-1.5, vmax=1.5, aspect="auto")
+    b.set_xticks([0], ["RGB / RL tracking"])
+    for (i, j), v in np.ndenumerate(ratio):
+        if np.isfinite(v):
+            b.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=7)
+    fig.colorbar(im2, ax=b, fraction=0.1, label="log10 ratio")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,65 @@
+#!/usr/bin/env python
+"""The robustness suite: pure RL and RGB on the same seeds over priors x tasks x pushes (see rgb_warp/suite.py).
+
+    python scripts/evaluate.py --suite robust              # CPU default grid, 5 seeds
+    python scripts/evaluate.py --suite full --workers 8    # the full grid
+Writes <out>/suite.json (every episode and the per-cell verdicts), suite.md (the table) and suite.png (heat map).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from rgb_warp.cli import config_dict
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.options import add_arguments, from_args, positive
+from rgb_warp.suite import SUITES, heat_map, markdown_table, run_suite, verdicts
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--suite", default="robust", choices=sorted(SUITES))
+    p.add_argument("--seeds", type=positive(int), help="seeds per cell (default: the suite's, 5; smoke: 1)")
+    p.add_argument("--backend", default="mujoco", choices=["mujoco", "warp"])
+    p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
+    p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
+    p.add_argument("--priors", nargs="+", help="only these priors")
+    add_arguments(p.add_argument_group("planner"), MPPIConfig, "planner.")
+    args = p.parse_args(argv)
+    try:
+        planner = from_args(MPPIConfig, args, "planner.")
+    except ValueError as exc:
+        p.error(f"invalid option: {exc}")
+    cases = SUITES[args.suite]() if args.seeds is None or args.suite == "smoke" else SUITES[args.suite](args.seeds)
+    if args.priors:
+        cases = [c for c in cases if c.prior in args.priors]
+    out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {args.workers} workers; planner {planner}", flush=True)
+    start = time.perf_counter()
+
+    def progress(done, total, r):
+        print(f"  [{done}/{total}] {r['policy']} {r['experiment']} {r['push']} seed {r['seed']} {r['controller']}: "
+              f"fell {r['fell']}, lateral {r['lateral_rmse']:.3f} m ({r['wall_time_s']:.0f} s)", flush=True)
+
+    runs = run_suite(cases, planner, args.backend, args.workers, progress)
+    rows = verdicts(cases, runs)
+    table = markdown_table(rows)
+    holds = sum(r["holds"] for r in rows)
+    summary = f"RGB >= RL in {holds}/{len(rows)} cells ({time.perf_counter() - start:.0f} s wall)"
+    print("\n" + table + "\n\n" + summary)
+    (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
+    (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": config_dict(planner),
+                                                "backend": args.backend, "cells": rows, "runs": runs}, indent=1))
+    heat_map(rows, out / "suite.png")
+    print(f"results in {out.resolve()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
