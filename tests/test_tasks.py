@@ -1,0 +1,79 @@
+"""Tasks as data: schedules, references, pushes (validated up front) and the robustness suite's smallest case."""
+import math
+
+import numpy as np
+import pytest
+
+from rgb_warp.disturbances import Push
+from rgb_warp.factory import make_controller
+from rgb_warp.loop import run_episode
+from rgb_warp.metrics import episode_metrics
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.schedules import CommandSchedule, PiecewiseLinear
+from rgb_warp.suite import run_suite, smoke, verdicts
+from rgb_warp.tasks import Task, get_task, lane_change, turn
+
+
+@pytest.mark.parametrize("build,match", [
+    (lambda: Push(1.0, -0.1, (0.0, 10.0, 0.0)), "duration must be > 0"),
+    (lambda: Push(-1.0, 0.1, (0.0, 10.0, 0.0)), "time must be >= 0"),
+    (lambda: Push.impulse(1.0, 30.0, "sideways"), "direction must be one of"),
+    (lambda: Push(1.0, 0.1, (0.0, 10.0, 0.0), phase=1.5), "phase must be in"),
+    (lambda: CommandSchedule((0.0, 2.0, 1.0), ((1, 0, 0),) * 3), "strictly increasing"),
+    (lambda: CommandSchedule((0.0,), ((1, 0),)), "three finite numbers"),
+    (lambda: PiecewiseLinear((0.0, 1.0), (0.0,)), "as many values as times"),
+    (lambda: Task("t", 1.0, (1, 0, 0), {"lateral_position": {"weight": 1.0, "y_ref": 0.2}}), "has no parameter"),
+    (lambda: Task("t", -1.0, (1, 0, 0)), "duration must be > 0"),
+    (lambda: get_task("straight_walk").with_param("base_height", "z_des", 0.7), "has no cost term"),
+])
+def test_bad_task_inputs_are_refused(build, match):
+    with pytest.raises(ValueError, match=match):
+        build()
+
+
+def test_command_schedule_constant_and_linear():
+    s = CommandSchedule((0.0, 1.0), ((0.0, 0.0, 0.0), (1.0, 0.0, 0.5)))
+    np.testing.assert_array_equal(s(0.5), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(s(1.0), [1.0, 0.0, 0.5])
+    linear = CommandSchedule(s.times, s.values, kind="linear")
+    np.testing.assert_allclose(linear(0.5), [0.5, 0.0, 0.25])
+
+
+def test_push_at_a_gait_phase_starts_on_the_phase():
+    push = Push(1.01, 0.1, (0.0, 100.0, 0.0), phase=0.5)
+    start = push.start_time(0.02, 1.0)
+    k = round(start / 0.02)
+    assert start >= 1.01 and ((k + 1) / 50) % 1.0 == pytest.approx(0.5)
+
+
+def test_push_moves_the_robot_sideways_and_the_prior_follows_its_schedule(setup):
+    task = get_task("stand").with_(duration=1.0)
+    pushed = task.with_(pushes=(Push.impulse(0.2, 20.0, "left", duration=0.1),))
+    ys = {}
+    for name, t in (("still", task), ("pushed", pushed)):
+        traj = run_episode(setup.world, make_controller(setup, t, "rl"), t.duration, seed=0, pushes=t.pushes)
+        ys[name] = traj.base_pos[:, 1]
+    assert ys["pushed"].max() - ys["still"].max() > 0.1  # 20 N s on ~35 kg: ~0.6 m/s sideways
+    # a turn: the prior gets wz only inside its window, and the heading reference follows
+    t = turn(0.5, start=0.2, stop=0.6, duration=0.8)
+    traj = run_episode(setup.world, make_controller(setup, t, "rl"), t.duration, seed=0)
+    m = episode_metrics(traj, t)
+    assert math.isfinite(m["heading_rmse_deg"]) and m["heading_drift_deg"] > 2.0
+
+
+def test_lane_change_metrics_use_its_reference(setup):
+    task = lane_change(0.5, at=0.01, over=0.01, duration=0.4)
+    traj = run_episode(setup.world, make_controller(setup, task, "rl"), task.duration, seed=0)
+    assert episode_metrics(traj, task)["lateral_rmse"] > 0.4  # RL ignores the new lane half a metre away
+
+
+def test_rgb_with_pushes_and_suite_smallest_case(setup):
+    runs = run_suite(smoke(), MPPIConfig(num_samples=8))
+    assert len(runs) == 2 and {r["controller"] for r in runs} == {"rl", "rgb"}
+    rows = verdicts(smoke(), runs)
+    assert len(rows) == 1 and rows[0]["episodes"] == 1 and "holds" in rows[0]
+    assert runs[1]["plans"] > 100 and runs[1]["push"].startswith("left 10 N s")
+    rgb = make_controller(setup, get_task("slow_walk"), "rgb", MPPIConfig(num_samples=4, min_ess=0.25,
+                                                                            max_step=0.05), backend="mujoco")
+    traj = run_episode(setup.world, rgb, 0.2, seed=0)
+    assert not traj.fell and rgb.planner_stats().plans > 10
