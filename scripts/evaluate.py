@@ -43,7 +43,11 @@ def main(argv=None) -> int:
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {args.workers} workers; planner {planner}", flush=True)
     start = time.perf_counter()
 
+    partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)
+
     def progress(done, total, r):
+        partial.write(json.dumps(r) + "\n")
+        partial.flush()
         print(f"  [{done}/{total}] {r['policy']} {r['experiment']} {r['push']} seed {r['seed']} {r['controller']}: "
               f"fell {r['fell']}, lateral {r['lateral_rmse']:.3f} m ({r['wall_time_s']:.0f} s)", flush=True)
 
