@@ -119,6 +119,7 @@ def planner_metrics(controller) -> dict:
         "plans": planner.plans,
         **_percentiles("plan_latency_ms", np.array(s.plan_latencies) * 1e3),
         "ess_median": float(np.median(planner.ess)) if planner.ess else float("nan"),
+        "sigma_scale_median": float(np.median(planner.sigma_scale)) if planner.sigma_scale else float("nan"),
         "diverged_rollouts": planner.diverged_rollouts,
         "all_diverged_events": planner.all_diverged_events,
         "overflowed_rollouts": planner.overflowed_rollouts,

@@ -41,6 +41,9 @@ class MPPIConfig:
     min_ess: float = option(0.0, parse=float, help="ESS floor as a fraction of N (0: the paper's fixed lambda)")
     # robustness: a trust region on the update, |z* - z_mean| <= max_step per knot and joint (0: none)
     max_step: float = option(0.0, parse=float, help="bound on the update per knot and joint [rad] (0: none)")
+    # robustness: sigma adapts so that the weights' effective sample size stays near this fraction of N
+    # (never above the configured sigma); 0: the paper's fixed sigma
+    ess_target: float = option(0.0, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
@@ -65,6 +68,8 @@ class MPPIConfig:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
         if not (self.max_step >= 0 and math.isfinite(self.max_step)):
             raise ValueError(f"max_step must be >= 0 rad, got {self.max_step}")
+        if not 0.0 <= self.ess_target < 1.0:
+            raise ValueError(f"ess_target must be a fraction of N in [0, 1), got {self.ess_target}")
         if not 0.0 <= self.min_ess < 1.0:
             raise ValueError(f"min_ess must be a fraction of N in [0, 1), got {self.min_ess}")
 
@@ -192,11 +197,13 @@ class PlannerStats:
     diverged_rollouts: int = 0  # including overflowed ones
     overflowed_rollouts: int = 0  # contact/constraint buffer overflow (MuJoCo Warp)
     ess: list[float] = field(default_factory=list)
+    sigma_scale: list[float] = field(default_factory=list)  # an adaptive sampler's noise scale after each plan
 
     def merged(self, other: PlannerStats) -> PlannerStats:
         return PlannerStats(self.plans + other.plans, self.all_diverged_events + other.all_diverged_events,
                             self.diverged_rollouts + other.diverged_rollouts,
-                            self.overflowed_rollouts + other.overflowed_rollouts, self.ess + other.ess)
+                            self.overflowed_rollouts + other.overflowed_rollouts, self.ess + other.ess,
+                            self.sigma_scale + other.sigma_scale)
 
 
 CostCallable = Callable[[Rollout, CostContext], torch.Tensor]
@@ -238,7 +245,8 @@ class KnotMPPI:
         sigma = torch.zeros(J, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
-        self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator)
+        self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator,
+                                                      config.ess_target * config.num_samples)
         self.update = update or MPPIUpdate(config.temperature, config.temperature_mode,
                                            config.min_ess * config.num_samples, config.max_step)
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
@@ -269,6 +277,8 @@ class KnotMPPI:
         if self._start.shape != start.shape:
             self._start = torch.zeros(start.shape, device=self.device)
         self._start.copy_(start)
+        if hasattr(self.sampler, "reset"):
+            self.sampler.reset()
         self.stats = PlannerStats()
 
     def clip(self, knots: torch.Tensor) -> torch.Tensor:
@@ -300,14 +310,15 @@ class KnotMPPI:
         # PD loop evaluates the plan on the host, and the next plan's warm start is built there
         H, J = self._shape
         packed = self._to_host(torch.cat([mean.reshape(-1), costs, stats]))
-        mean, costs = packed[: H * J].view(H, J), packed[H * J : -4]
-        ess, diverged, overflowed, ok = packed[-4:].tolist()
+        mean, costs = packed[: H * J].view(H, J), packed[H * J : -5]
+        ess, diverged, overflowed, ok, scale = packed[-5:].tolist()
         all_diverged = ok == 0.0
         self.stats.plans += 1
         self.stats.diverged_rollouts += int(diverged)
         self.stats.overflowed_rollouts += int(overflowed)
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
+        self.stats.sigma_scale.append(scale)
         return Plan(state.time, mean, self.knot_times_host, self.config.interpolation, prior_knots[0].numpy(),
                     prior_step, costs, ess, int(diverged), all_diverged)
 
@@ -352,4 +363,8 @@ class KnotMPPI:
             any_finite = any_finite & (~bad).any()
             mean = torch.where(any_finite, self.clip(mean + self.update.step(weights, eps)), base)
         ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
-        return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float()])
+        scale = torch.ones((), device=self.device)
+        if hasattr(self.sampler, "adapt"):  # an adaptive sampler's noise scale for the next plan
+            self.sampler.adapt(ess)
+            scale = self.sampler.scale
+        return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float(), scale])

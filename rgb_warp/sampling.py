@@ -10,10 +10,21 @@ class GaussianKnotSampler:
     A sampler is any callable ``(mean [H, J]) -> eps [N, H, J]`` that keeps sample 0 at zero (the nominal: the
     prior, or the warm-started plan) and draws from ``generator`` (so a captured CUDA graph advances it)."""
 
-    def __init__(self, sigma: torch.Tensor, num_samples: int, generator: torch.Generator):
+    def __init__(self, sigma: torch.Tensor, num_samples: int, generator: torch.Generator, ess_target: float = 0.0,
+                 rate: float = 0.2, min_scale: float = 0.1):
         self.sigma = sigma  # [J] 0 for joints that are not sampled
         self.num_samples = num_samples
         self.generator = generator
+        # adaptive noise (ess_target > 0, a sample count): after each plan sigma is scaled by
+        # (ESS / target)^rate, within [min_scale, 1] x the configured sigma. Where the sampled costs spread much
+        # more than the temperature (a large task error, a push, a prior that the noise shakes) the weights turn
+        # greedy (ESS -> 1) and the update is one violent sample; a smaller sigma brings the spread back to the
+        # temperature's scale, and the update back to a gentle weighted average.
+        self.ess_target, self.rate, self.min_scale = ess_target, rate, min_scale
+        self.scale = torch.ones((), device=sigma.device)
+
+    def reset(self) -> None:
+        self.scale.fill_(1.0)
 
     def __call__(self, mean: torch.Tensor) -> torch.Tensor:
         # not clipped: clipping mean + eps at the joint limits would make the noise's average point away from the
@@ -21,5 +32,13 @@ class GaussianKnotSampler:
         # of its speed); the planner clips the knots a rollout executes
         H, J = mean.shape
         eps = torch.randn((self.num_samples, H, J), generator=self.generator, device=mean.device) * self.sigma
+        if self.ess_target > 0:
+            eps = eps * self.scale
         eps[0] = 0.0
         return eps
+
+    def adapt(self, ess: torch.Tensor) -> None:
+        """In place on the device (no host sync: it runs inside a captured plan)."""
+        if self.ess_target > 0:
+            factor = (ess.clamp_min(1.0) / self.ess_target) ** self.rate
+            self.scale.copy_((self.scale * factor).clamp(self.min_scale, 1.0))

@@ -187,3 +187,19 @@ def test_spread_temperature_is_scale_free():
     torch.testing.assert_close(w, expected)
     with pytest.raises(ValueError, match="temperature_mode"):
         MPPIConfig(temperature_mode="auto")
+
+
+def test_adaptive_sigma_shrinks_where_the_weights_turn_greedy():
+    """ess_target: a cost spread far above the temperature (ESS -> 1) shrinks sigma, within [0.1, 1] x sigma;
+    equal costs (ESS = N) leave it at the configured sigma."""
+    steep = _planner(temperature=1e-6, ess_target=0.25, cost=lambda r, ctx: 1e3 * r.qpos.sum(dim=(1, 2)))
+    for _ in range(30):
+        plan = steep.plan(STATE, torch.zeros(2, 3))
+    assert plan.ess < 16 and steep.stats.sigma_scale[-1] < 0.5 and steep.stats.sigma_scale[-1] >= 0.1
+    assert steep.stats.sigma_scale[0] < 1.0 and steep.stats.sigma_scale[-1] < steep.stats.sigma_scale[0]
+    flat = _planner(temperature=1.0, ess_target=0.25, cost=lambda r, ctx: torch.zeros(r.qpos.shape[0]))
+    for _ in range(5):
+        flat.plan(STATE, torch.zeros(2, 3))
+    assert flat.stats.sigma_scale == [1.0] * 5
+    steep.reset(np.zeros(3))
+    assert float(steep.sampler.scale) == 1.0  # a new episode starts from the configured sigma
