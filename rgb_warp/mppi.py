@@ -41,9 +41,10 @@ class MPPIConfig:
     min_ess: float = option(0.0, parse=float, help="ESS floor as a fraction of N (0: the paper's fixed lambda)")
     # robustness: a trust region on the update, |z* - z_mean| <= max_step per knot and joint (0: none)
     max_step: float = option(0.0, parse=float, help="bound on the update per knot and joint [rad] (0: none)")
-    # robustness: sigma adapts so that the weights' effective sample size stays near this fraction of N
-    # (never above the configured sigma); 0: the paper's fixed sigma
-    ess_target: float = option(0.0, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
+    # robustness (the default): sigma adapts so that the weights' effective sample size stays near this fraction
+    # of N, never above the configured sigma; 0: the paper's fixed sigma. See GaussianKnotSampler.
+    ess_target: float = option(0.4, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
+    ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
@@ -246,7 +247,7 @@ class KnotMPPI:
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
         self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator,
-                                                      config.ess_target * config.num_samples)
+                                                      config.ess_target * config.num_samples, config.ess_rate)
         self.update = update or MPPIUpdate(config.temperature, config.temperature_mode,
                                            config.min_ess * config.num_samples, config.max_step)
         self.lower = joint_range[:, 0].to(self.device, torch.float32)

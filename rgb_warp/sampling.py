@@ -11,7 +11,7 @@ class GaussianKnotSampler:
     prior, or the warm-started plan) and draws from ``generator`` (so a captured CUDA graph advances it)."""
 
     def __init__(self, sigma: torch.Tensor, num_samples: int, generator: torch.Generator, ess_target: float = 0.0,
-                 rate: float = 0.2, min_scale: float = 0.1):
+                 rate: float = 0.05, min_scale: float = 0.1):
         self.sigma = sigma  # [J] 0 for joints that are not sampled
         self.num_samples = num_samples
         self.generator = generator

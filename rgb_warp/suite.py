@@ -55,8 +55,9 @@ def smoke() -> list[Case]:
 
 
 def robust(seeds: int = 5) -> list[Case]:
-    """The CPU default: both priors, straight walk, a lane change and standing, with and without a lateral push."""
-    tasks = [_short("straight_walk", 4.0), lane_change(0.3, at=0.5, over=1.0, duration=4.0), _short("stand", 4.0)]
+    """The CPU default: both priors x straight walk, a lane change of 0.3 m, standing x no push and a 30 N s push
+    to the left at 2 s (4 s after it to show what each controller does with it)."""
+    tasks = [_short("straight_walk", 6.0), lane_change(0.3, at=0.5, over=1.0, duration=6.0), _short("stand", 4.0)]
     pushes = [None, Push.impulse(2.0, 30.0, "left")]
     return _grid(["fastsac", "ppo"], tasks, pushes, range(seeds))
 
