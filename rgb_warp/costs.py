@@ -40,8 +40,11 @@ class CostContext:
     effort_limit: torch.Tensor
 
 
-def register(name: str):
+def register(name: str, replace: bool = False):
+    """Register ``fn(rollout, ctx, **params) -> [N, T]`` as a cost term (``replace``: over an existing name)."""
     def decorator(fn: CostFn) -> CostFn:
+        if name in COST_TERMS and not replace and COST_TERMS[name] is not fn:
+            raise ValueError(f"cost term {name!r} is already registered (pass replace=True to override it)")
         COST_TERMS[name] = fn
         return fn
 
@@ -150,11 +153,16 @@ class TaskCost:
                 value = dict(value)
                 if "weight" not in value:
                     raise ValueError(f"cost term {name!r}: a dict spec needs a 'weight'")
-                weight = float(value.pop("weight"))
-                terminal = bool(value.pop("terminal", False))
+                weight, terminal = value.pop("weight"), value.pop("terminal", False)
+                if not isinstance(weight, (int, float)) or not isinstance(terminal, bool):
+                    raise ValueError(f"cost term {name!r}: weight must be a number and terminal a bool, got "
+                                     f"{weight!r}, {terminal!r}")
+                weight = float(weight)
                 terms.append(CostTerm(name, weight, value, terminal))
-            else:
+            elif isinstance(value, (int, float)):
                 terms.append(CostTerm(name, float(value)))
+            else:
+                raise ValueError(f"cost term {name!r}: expected a weight or a dict, got {value!r}")
         return cls(terms)
 
     @property

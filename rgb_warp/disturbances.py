@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from rgb_warp.geometry import yaw_of
+
 DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0)}
 
 
@@ -85,8 +87,7 @@ class PushSchedule:
             if not start <= t < start + push.duration:
                 continue
             if self._world_force[k] is None:  # heading frame at the onset
-                w, x, y, z = data.qpos[3:7]
-                yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+                yaw = float(yaw_of(data.qpos[3:7]))
                 c, s = math.cos(yaw), math.sin(yaw)
                 fx, fy, fz = push.force
                 self._world_force[k] = np.array([c * fx - s * fy, s * fx + c * fy, fz])

@@ -66,10 +66,10 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
     return WarpBackend(model, config.num_samples, steps, device=device, **warp_options)
 
 
-def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "auto", **planner_options) -> KnotMPPI:
+def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "auto", **planner_kwargs) -> KnotMPPI:
     rollout_backend = make_backend(backend, setup.planner_model, config)
     return KnotMPPI(config, rollout_backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
-                    task.cost(), setup.gains(), **planner_options)
+                    task.cost(), setup.gains(), **planner_kwargs)
 
 
 def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | None = None, backend: str = "auto",

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from rgb_warp.disturbances import Push, PushSchedule
+from rgb_warp.geometry import yaw_of  # noqa: F401  (re-exported: metrics, plots, tests)
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 from rgb_warp.robot import standing_state
 
@@ -38,11 +39,6 @@ class Trajectory:
     real_time_factor: float = float("nan")  # simulated seconds per wall second
     act_time: np.ndarray | None = None  # [S] wall seconds of each controller.act call (policy, plan lookup)
     max_lag: float = 0.0  # real-time loop: the most the world fell behind the wall clock [s]
-
-
-def yaw_of(quat_wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.moveaxis(np.asarray(quat_wxyz), -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def perturbed_start(model: mujoco.MjModel, seed: int, joint_noise: float) -> mujoco.MjData:
@@ -135,3 +131,8 @@ def _simulate(model, data, controller, steps, rec, realtime, wall_start, t_start
         if progress is not None:
             progress(i + 1, steps)
     return None
+
+
+def run_task(model: mujoco.MjModel, controller: Controller, task, seed: int = 0, **options) -> Trajectory:
+    """One episode of a Task (its duration and pushes); ``options`` go to run_episode."""
+    return run_episode(model, controller, task.duration, seed=seed, pushes=task.pushes, **options)

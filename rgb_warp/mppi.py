@@ -45,6 +45,8 @@ class MPPIConfig:
     # of N, never above the configured sigma; 0: the paper's fixed sigma. See GaussianKnotSampler.
     ess_target: float = option(0.4, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
     ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
+    # robustness: the update is scaled by min(1, ESS / (damping_ess N)) (0: off): a greedy weighting moves less
+    damping_ess: float = option(0.0, parse=float, help="damp the update below this ESS fraction (0: off)")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
@@ -69,6 +71,8 @@ class MPPIConfig:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
         if not (self.max_step >= 0 and math.isfinite(self.max_step)):
             raise ValueError(f"max_step must be >= 0 rad, got {self.max_step}")
+        if not 0.0 <= self.damping_ess < 1.0:
+            raise ValueError(f"damping_ess must be a fraction of N in [0, 1), got {self.damping_ess}")
         if not 0.0 <= self.ess_target < 1.0:
             raise ValueError(f"ess_target must be a fraction of N in [0, 1), got {self.ess_target}")
         if not 0.0 <= self.min_ess < 1.0:
@@ -91,6 +95,12 @@ class MPPIConfig:
         return [list(joint_names).index(j) for j in self.joints]
 
 
+def _finite_std(costs: torch.Tensor, finite: torch.Tensor) -> torch.Tensor:
+    n = finite.sum().clamp_min(1)
+    mean = torch.where(finite, costs, 0.0).sum() / n
+    return torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n).clamp_min(1e-12)
+
+
 def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "absolute") -> torch.Tensor:
     """softmax(-(S - S_min)/lambda) computed stably and without host syncs.
 
@@ -99,10 +109,7 @@ def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "abs
     """
     finite = torch.isfinite(costs)
     if mode == "spread":
-        n = finite.sum().clamp_min(1)
-        mean = torch.where(finite, costs, 0.0).sum() / n
-        std = torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n)
-        temperature = temperature * std.clamp_min(1e-12)
+        temperature = temperature * _finite_std(costs, finite)
     s_min = torch.where(finite, costs, torch.inf).amin()
     logits = torch.where(finite, -(costs - s_min) / temperature, -torch.inf)
     return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
@@ -116,9 +123,7 @@ def ess_floor_weights(costs: torch.Tensor, temperature: float, min_ess: float, m
     candidates evaluated at once: branch-free on the device, so it can live in a captured CUDA graph."""
     finite = torch.isfinite(costs)
     if mode == "spread":
-        n = finite.sum().clamp_min(1)
-        mean = torch.where(finite, costs, 0.0).sum() / n
-        temperature = temperature * torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n).clamp_min(1e-12)
+        temperature = temperature * _finite_std(costs, finite)
     scales = 2.0 ** (torch.arange(ESS_FLOOR_STEPS, device=costs.device, dtype=costs.dtype) / 4)
     s_min = torch.where(finite, costs, torch.inf).amin()
     excess = torch.where(finite, costs - s_min, torch.inf)  # [N]
@@ -126,22 +131,18 @@ def ess_floor_weights(costs: torch.Tensor, temperature: float, min_ess: float, m
     w = torch.nan_to_num(torch.softmax(logits, dim=-1), nan=0.0)
     ess = 1.0 / (w**2).sum(-1).clamp_min(1e-30)
     ok = ess >= min_ess
-    first = torch.where(ok.any(), ok.float().argmax(), torch.tensor(ESS_FLOOR_STEPS - 1, device=costs.device))
-    return w[first]
-
-
-def effective_sample_size(weights: torch.Tensor) -> float:
-    s2 = float((weights**2).sum())
-    return 1.0 / s2 if s2 > 0 else 0.0
+    first = torch.where(ok.any(), ok.float().argmax(), ESS_FLOOR_STEPS - 1)
+    return w.index_select(0, first.view(1))[0]  # no .item(): capturable
 
 
 class MPPIUpdate:
     """The update rule: importance weights of the costs, mean + sum_n w_n eps_n (the seam for new rules:
     any object with ``weights(costs) -> [N]`` and ``step(weights, eps) -> [H, J]``)."""
 
-    def __init__(self, temperature: float, mode: str = "absolute", min_ess: float = 0.0, max_step: float = 0.0):
+    def __init__(self, temperature: float, mode: str = "absolute", min_ess: float = 0.0, max_step: float = 0.0,
+                 damping_ess: float = 0.0):
         self.temperature, self.mode, self.min_ess = temperature, mode, min_ess  # min_ess: a sample count
-        self.max_step = max_step
+        self.max_step, self.damping_ess = max_step, damping_ess  # damping_ess: a sample count
 
     def weights(self, costs: torch.Tensor) -> torch.Tensor:
         if self.min_ess > 1.0:
@@ -150,6 +151,9 @@ class MPPIUpdate:
 
     def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
         step = torch.einsum("n,nhj->hj", weights, eps)
+        if self.damping_ess > 0:
+            ess = 1.0 / (weights**2).sum().clamp_min(1e-30)
+            step = step * (ess / self.damping_ess).clamp(max=1.0)
         return step.clamp(-self.max_step, self.max_step) if self.max_step > 0 else step
 
 
@@ -243,13 +247,18 @@ class KnotMPPI:
         if tuple(joint_range.shape) != (J, 2):
             raise ValueError(f"joint_range has shape {tuple(joint_range.shape)}, expected ({J}, 2)")
         sampled = torch.tensor(config.joint_indices(joint_names), dtype=torch.long)
+        if not isinstance(config.sigma, (int, float)) and len(config.sigma) != len(sampled):
+            raise ValueError(f"sigma has {len(config.sigma)} values for {len(sampled)} sampled joints")
         sigma = torch.zeros(J, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
-        self.sampler = sampler or GaussianKnotSampler(sigma, config.num_samples, self.generator,
-                                                      config.ess_target * config.num_samples, config.ess_rate)
-        self.update = update or MPPIUpdate(config.temperature, config.temperature_mode,
-                                           config.min_ess * config.num_samples, config.max_step)
+        if sampler is None:
+            sampler = GaussianKnotSampler(sigma, config.num_samples, self.generator,
+                                          config.ess_target * config.num_samples, config.ess_rate)
+        self.sampler = sampler
+        self.update = update if update is not None else MPPIUpdate(config.temperature, config.temperature_mode,
+                                           config.min_ess * config.num_samples, config.max_step,
+                                           config.damping_ess * config.num_samples)
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
         self.upper = joint_range[:, 1].to(self.device, torch.float32)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
@@ -275,8 +284,9 @@ class KnotMPPI:
     def reset(self, start_qpos) -> None:
         """A new episode: its start state (CostContext.start_qpos) and fresh statistics."""
         start = torch.as_tensor(np.asarray(start_qpos), dtype=torch.float32)
-        if self._start.shape != start.shape:
-            self._start = torch.zeros(start.shape, device=self.device)
+        if self._start.shape != start.shape:  # the buffer may be captured in a CUDA graph: never reallocate it
+            raise ValueError(f"start qpos has shape {tuple(start.shape)}, the planner's model "
+                             f"{tuple(self._start.shape)}")
         self._start.copy_(start)
         if hasattr(self.sampler, "reset"):
             self.sampler.reset()
@@ -304,7 +314,9 @@ class KnotMPPI:
         self.backend.load_state(state)
         if self._capture_wanted:
             self._capture_wanted = False
-            self._graph = self.backend.capture_plan(lambda run: self._iterate(run), self.generator)
+            generators = {id(g): g for g in (self.generator, getattr(self.sampler, "generator", None)) if g is not None}
+            self._graph = self.backend.capture_plan(lambda run: self._iterate(run), list(generators.values()),
+                                                    getattr(self.sampler, "reset", None))
             self.graph_mode = "plan" if self._graph is not None else self.backend.graph_mode
         mean, costs, stats = self._graph() if self._graph is not None else self._iterate(self.backend.run_loaded)
         # one device->host copy of everything the plan hands on (the knots, the costs, the stats): the world's

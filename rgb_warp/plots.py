@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 
 from rgb_warp.loop import Trajectory, yaw_of  # noqa: E402
 from rgb_warp.metrics import heading_frame_velocity, moving_average, task_references  # noqa: E402
+from rgb_warp.prior import GAIT_PERIOD, POLICY_DT  # noqa: E402
 from rgb_warp.tasks import Task  # noqa: E402
 
 STYLE = {"rl": dict(color="tab:gray", label="pure RL"), "rgb": dict(color="tab:blue", label="RL + MPPI (RGB)")}
@@ -44,8 +45,9 @@ def _plot_walk(task, trajectories, out_dir) -> Path:
         axes[1, 0].plot(t, refs["command"][:, 0], "k--", label="command")
         axes[1, 1].plot(t, refs["command"][:, 1], "k--", label="command")
     for push in task.pushes:
+        start = push.start_time(POLICY_DT, GAIT_PERIOD)
         for ax in axes.flat:
-            ax.axvspan(push.time, push.time + push.duration, color="tab:red", alpha=0.2)
+            ax.axvspan(start, start + push.duration, color="tab:red", alpha=0.2)
     titles = ["(a) base lateral position y - y0 [m]", "(b) heading [deg]",
               "(c) forward velocity [m/s] (thin: raw, thick: 1 s mean)", "(d) lateral velocity [m/s]"]
     for ax, title in zip(axes.flat, titles):

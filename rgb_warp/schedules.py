@@ -84,10 +84,6 @@ class CommandSchedule:
     def constant(cls, command) -> CommandSchedule:
         return cls((0.0,), (tuple(command),))
 
-    @property
-    def is_constant(self) -> bool:
-        return len(set(self.values)) == 1
-
     def __call__(self, t: float) -> np.ndarray:
         values = np.array(self.values)
         if self.kind == "linear":

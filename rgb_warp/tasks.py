@@ -15,6 +15,7 @@ from rgb_warp.disturbances import Push
 from rgb_warp.schedules import CommandSchedule, PiecewiseLinear
 
 PLOTS = ("walk", "height")
+TRACKING_METRICS = ("lateral_rmse", "heading_rmse_deg", "height_rmse", "vx_rmse", "vy_rmse")
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,12 @@ class Task:
             raise ValueError(f"task {self.name!r}: duration must be > 0 s, got {self.duration}")
         if self.plot not in PLOTS:
             raise ValueError(f"task {self.name!r}: plot must be one of {PLOTS}, got {self.plot!r}")
+        unknown = [k for k in self.tracking if k not in TRACKING_METRICS]
+        if unknown or ("height_rmse" in self.tracking and "base_height" not in self.costs):
+            raise ValueError(f"task {self.name!r}: tracking metrics {list(self.tracking)}: choose from "
+                             f"{TRACKING_METRICS} (height_rmse needs a base_height cost)")
+        if not all(isinstance(p, Push) for p in self.pushes):
+            raise ValueError(f"task {self.name!r}: pushes must be Push objects, got {self.pushes}")
         self.cost()  # unknown terms or parameters, missing required ones: refused here
 
     def cost(self) -> TaskCost:
@@ -101,8 +108,8 @@ TASKS = {
     ),
     "slow_walk": Task("slow_walk", 6.0, (0.5, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING),
     "stand": Task("stand", 6.0, (0.0, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING),
-    "lane_change": lane_change(0.3),
-    "turn": turn(),
+    "lane_change": lane_change(0.3).with_(name="lane_change"),
+    "turn": turn().with_(name="turn"),
 }
 PAPER_TASKS = ("straight_walk", "squat")
 

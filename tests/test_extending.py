@@ -34,9 +34,11 @@ class AntitheticSampler:
         self.sigma, self.num_samples, self.generator = sigma, num_samples, generator
 
     def __call__(self, mean):
-        half = torch.randn(((self.num_samples - 1) // 2, *mean.shape), generator=self.generator) * self.sigma
-        eps = torch.cat([torch.zeros(1, *mean.shape), half, -half])
-        return torch.cat([eps, torch.zeros(self.num_samples - len(eps), *mean.shape)])
+        shape = ((self.num_samples - 1) // 2, *mean.shape)
+        half = torch.randn(shape, generator=self.generator, device=mean.device) * self.sigma
+        zero = torch.zeros(1, *mean.shape, device=mean.device)
+        eps = torch.cat([zero, half, -half])
+        return torch.cat([eps, zero.expand(self.num_samples - len(eps), *mean.shape)])
 
 
 class CountingBackend(RolloutBackend):

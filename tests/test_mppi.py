@@ -7,7 +7,7 @@ import torch
 
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
-from rgb_warp.mppi import KnotMPPI, MPPIConfig, Plan, effective_sample_size, importance_weights
+from rgb_warp.mppi import KnotMPPI, MPPIConfig, Plan, importance_weights
 
 SUM = lambda r, ctx: r.qpos.sum(dim=(1, 2))  # noqa: E731
 
@@ -17,7 +17,8 @@ def test_importance_weights_stable_and_exact():
     w = importance_weights(costs, temperature=0.5)
     expected = np.exp(-(np.array([0.0, 0.5, 3.0])) / 0.5)
     np.testing.assert_allclose(w.numpy(), expected / expected.sum(), rtol=1e-6)
-    assert math.isclose(effective_sample_size(torch.ones(4) / 4), 4.0)
+    flat = importance_weights(torch.zeros(4), temperature=0.5)
+    assert math.isclose(float(1.0 / (flat**2).sum()), 4.0)
 
 
 def test_diverged_samples_get_no_weight():

@@ -63,7 +63,7 @@ class RolloutBackend(ABC):
     - ``load_state(state)``: the start state of the next rollouts (validated: a NaN state is refused);
     - ``run_loaded(targets [N, T, J]) -> Rollout`` from the loaded state (its tensors may be views of the
       backend's buffers, valid until the next rollout);
-    - ``capture_plan(iterate, generator)``: optional; capture ``iterate(run_loaded)`` (a whole planning
+    - ``capture_plan(iterate, generators, reset)``: optional; capture ``iterate(run_loaded)`` (a whole planning
       iteration) as one graph and return its replay function, or None where the backend cannot;
     - ``graph_mode``: what the backend replays by itself ("horizon" or "none");
     - ``close()``: free threads and device buffers.
@@ -96,7 +96,10 @@ class RolloutBackend(ABC):
     def run_loaded(self, targets: torch.Tensor) -> Rollout: ...
 
     def capture_plan(self, iterate: Callable[[Callable[[torch.Tensor], Rollout]], Any],
-                     generator: torch.Generator) -> Callable[[], Any] | None:
+                     generators: list[torch.Generator], reset: Callable[[], None] | None = None
+                     ) -> Callable[[], Any] | None:
+        """``generators``: the random generators ``iterate`` draws from (they advance on each replay); ``reset``:
+        called after the capture's warm-up runs so that they leave no trace (e.g. an adaptive sampler's state)."""
         return None
 
     def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:

@@ -139,7 +139,7 @@ class WarpBackend(RolloutBackend):
     def graph_mode(self) -> str:
         return "horizon" if self.graph is not None else "none"
 
-    def capture_plan(self, iterate, generator):
+    def capture_plan(self, iterate, generators, reset=None):
         """Capture ``iterate(run)`` (a whole planning iteration: torch and Warp on one stream) as one CUDA graph
         from the loaded state; returns its replay function (giving iterate's outputs), or None on the CPU or if
         the capture fails (said loudly; the horizon graph still serves)."""
@@ -154,7 +154,8 @@ class WarpBackend(RolloutBackend):
                     iterate(self.run_loaded)
             torch.cuda.current_stream(self.device).wait_stream(stream)
             graph = torch.cuda.CUDAGraph()
-            graph.register_generator_state(generator)  # the seeded noise generator advances on each replay
+            for generator in generators:  # the seeded noise generators advance on each replay
+                graph.register_generator_state(generator)
             wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
             with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
                 wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
@@ -162,6 +163,9 @@ class WarpBackend(RolloutBackend):
                     outputs = iterate(lambda targets: self._run(targets, replay=False))
                 finally:
                     wp.capture_end(stream=wp_stream)
+            if reset is not None:  # the warm-up and capture ran iterate's state updates: undo them
+                torch.cuda.current_stream(self.device).wait_stream(stream)
+                reset()
         except Exception as exc:
             warnings.warn(f"capturing the planning iteration as one CUDA graph failed ({exc!r}); planning with "
                           f"graph mode '{self.graph_mode}'", RuntimeWarning, stacklevel=2)

@@ -12,7 +12,7 @@ import torch
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.realtime import real_time_process
 from rgb_warp.controllers.rgb import AppliedPlan, RGBController
-from rgb_warp.mppi import KnotMPPI, PlannerStats
+from rgb_warp.mppi import KnotMPPI
 
 
 class AsyncRGB(RGBController):
@@ -39,7 +39,8 @@ class AsyncRGB(RGBController):
         self._process_settings = ExitStack()  # undone in end_episode()
         self._process_settings.enter_context(real_time_process())
         for k, planner in enumerate(self.planners):
-            thread = threading.Thread(target=self._work, args=(planner,), name=f"rgb-planner-{k}", daemon=True)
+            thread = threading.Thread(target=self._work, args=(planner, self._cond, self._stop),
+                                      name=f"rgb-planner-{k}", daemon=True)
             thread.start()
             self._threads.append(thread)
 
@@ -53,29 +54,30 @@ class AsyncRGB(RGBController):
         knots = torch.as_tensor(self.prior.q_des, dtype=torch.float32).expand(self.planner.config.num_knots, -1)
         for planner in self.planners:
             planner.plan(state, knots, knots, self.prior.current_command)
-            planner.stats = PlannerStats()
+            planner.reset(state.qpos)  # statistics and adaptive-noise state start with the episode
 
     def warm_start_source(self):
         with self._cond:  # the planner threads hand plans over under this lock
             return self._warm
 
-    def _next_snapshot(self) -> tuple | None:
-        with self._cond:
-            while not self._stop.is_set():
+    def _next_snapshot(self, cond: threading.Condition, stop: threading.Event) -> tuple | None:
+        with cond:
+            while not stop.is_set():
                 if self._snapshot is not None and self._snapshot[0] > self._taken:
                     self._taken = self._snapshot[0]
                     return self._snapshot[1:]
-                self._cond.wait(timeout=0.1)
+                cond.wait(timeout=0.1)
         return None
 
-    def _work(self, planner: KnotMPPI) -> None:
+    def _work(self, planner: KnotMPPI, cond: threading.Condition, stop: threading.Event) -> None:
+        """One planner thread of one episode (its own cond/stop: a late thread never touches the next episode)."""
         # own stream: the planners' graphs run concurrently on the GPU (torch's current stream is per thread)
         stream = torch.cuda.stream(torch.cuda.Stream(planner.device)) if planner.device.type == "cuda" else None
         try:
             with stream or nullcontext():
                 while True:
                     cycle_start = time.perf_counter()
-                    if (snapshot := self._next_snapshot()) is None:
+                    if (snapshot := self._next_snapshot(cond, stop)) is None:
                         break
                     plan_start = time.perf_counter()
                     applied = self.make_plan(planner, *snapshot)
@@ -118,9 +120,12 @@ class AsyncRGB(RGBController):
             with self._cond:
                 self._cond.notify_all()
             for thread in threads:
-                thread.join(timeout=5.0)
+                thread.join(timeout=30.0)
             self._threads = []
             self._process_settings.close()
+            alive = [t.name for t in threads if t.is_alive()]
+            if alive:
+                raise RuntimeError(f"planner threads {alive} did not stop within 30 s")
 
     def close(self) -> None:
         self.end_episode()
