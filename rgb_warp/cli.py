@@ -24,8 +24,8 @@ from tqdm import tqdm  # noqa: E402
 from rgb_warp.assets import AssetError  # noqa: E402
 from rgb_warp.config import RunConfig, resolve  # noqa: E402
 from rgb_warp.factory import Setup, load_setup, make_controller  # noqa: E402
-from rgb_warp.loop import run_episode  # noqa: E402
-from rgb_warp.metrics import episode_metrics, planner_metrics  # noqa: E402
+from rgb_warp.loop import run_task  # noqa: E402
+from rgb_warp.metrics import episode_record  # noqa: E402
 from rgb_warp.options import add_arguments, from_args  # noqa: E402
 from rgb_warp.prior import PolicyFileError  # noqa: E402
 from rgb_warp.tasks import Task  # noqa: E402
@@ -172,17 +172,12 @@ def run_one(setup: Setup, task: Task, kind: str, run: RunConfig, seed: int):
                disable=not run.output.progress, mininterval=0.5)
     progress = lambda i, n: bar.update(i - bar.n)
     try:
-        traj = run_episode(setup.world, controller, task.duration, seed=seed, joint_noise=run.task.joint_noise,
-                           progress=progress, realtime=(mode == "async"), pushes=task.pushes)
+        traj = run_task(setup.world, controller, task, seed=seed, joint_noise=run.task.joint_noise,
+                        progress=progress, realtime=(mode == "async"))
     finally:
         bar.close()
         controller.close()
-    metrics = episode_metrics(traj, task)
-    metrics.update(planner_metrics(controller))
-    metrics.update({"controller": kind, "seed": seed, "policy": run.policy, "mode": mode,
-                    "wall_time_s": traj.wall_time, "real_time_factor": traj.real_time_factor,
-                    "act_ms_p99": float(np.percentile(traj.act_time, 99) * 1e3),
-                    "act_ms_max": float(traj.act_time.max() * 1e3)})
+    metrics = episode_record(traj, task, controller, controller=kind, seed=seed, policy=run.policy, mode=mode)
     if mode == "async":
         metrics["world_lag_ms_max"] = traj.max_lag * 1e3
     if mode == "async" and traj.real_time_factor < 0.95:

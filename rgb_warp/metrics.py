@@ -76,6 +76,18 @@ def episode_metrics(traj: Trajectory, task: Task) -> dict:
     return m
 
 
+def episode_record(traj: Trajectory, task: Task, agent, **labels) -> dict:
+    """Everything run_warp.py and the suite report of one episode (``agent``: the controller that ran it): task
+    metrics, planner figures, timing, and ``labels`` (controller kind, seed, ...)."""
+    record = episode_metrics(traj, task)
+    record.update(planner_metrics(agent))
+    record.update(labels)
+    record.update({"wall_time_s": traj.wall_time, "real_time_factor": traj.real_time_factor,
+                   "act_ms_p99": float(np.percentile(traj.act_time, 99) * 1e3) if len(traj.act_time) else float("nan"),
+                   "act_ms_max": float(traj.act_time.max() * 1e3) if len(traj.act_time) else float("nan")})
+    return record
+
+
 def _cycle_metrics(cycles: list[tuple[float, float, float]]) -> dict:
     """Mean wall time of a planner thread's cycle and of its parts: waiting for a newer world state, the plan
     (with its warm start), and the host-side rest (hand-over)."""

@@ -65,13 +65,15 @@ def robust(seeds: int = 5) -> list[Case]:
 def full(seeds: int = 5) -> list[Case]:
     """The GPU grid: both priors x walks at 1.0 and 0.5 m/s, lane changes of +-0.1/0.3/0.5 m, turns both ways,
     standing, the squat x no push and pushes of 10/20/40 N s left, right, forward, backward at two gait phases."""
-    tasks = [_short("straight_walk", 6.0), _short("slow_walk", 6.0), _short("stand", 6.0), get_task("squat")]
-    tasks += [lane_change(d, duration=6.0) for d in (-0.5, -0.3, -0.1, 0.1, 0.3, 0.5)]
-    tasks += [turn(0.5), turn(-0.5)]
-    pushes = [None] + [Push.impulse(3.0, impulse, direction, phase=phase)
-                       for impulse in (10.0, 20.0, 40.0) for direction in ("left", "right", "forward", "backward")
-                       for phase in (0.0, 0.5)]
-    return _grid(["fastsac", "ppo"], tasks, pushes, range(seeds))
+    walks = [_short("straight_walk", 6.0), _short("slow_walk", 6.0)]
+    walks += [lane_change(d, duration=6.0) for d in (-0.5, -0.3, -0.1, 0.1, 0.3, 0.5)]
+    walks += [turn(0.5), turn(-0.5)]
+    still = [_short("stand", 6.0), get_task("squat")]  # the gait clock is parked: pushes at a time, not a phase
+    directions = ("left", "right", "forward", "backward")
+    at_phase = [Push.impulse(3.0, i, d, phase=p) for i in (10.0, 20.0, 40.0) for d in directions for p in (0.0, 0.5)]
+    at_time = [Push.impulse(3.0, i, d) for i in (10.0, 20.0, 40.0) for d in directions]
+    return (_grid(["fastsac", "ppo"], walks, [None, *at_phase], range(seeds))
+            + _grid(["fastsac", "ppo"], still, [None, *at_time], range(seeds)))
 
 
 SUITES = {"smoke": smoke, "robust": robust, "full": full}
@@ -81,8 +83,8 @@ def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", set
     """One episode of ``case`` with controller ``kind`` (sync mode); the metrics dict of run_warp.py."""
     from rgb_warp.config import LoopConfig
     from rgb_warp.factory import load_setup, make_controller
-    from rgb_warp.loop import run_episode
-    from rgb_warp.metrics import episode_metrics, planner_metrics
+    from rgb_warp.loop import run_task
+    from rgb_warp.metrics import episode_record
 
     setups = {} if setups is None else setups
     if case.prior not in setups:
@@ -93,14 +95,11 @@ def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", set
     controller = make_controller(setup, case.task, kind, replace(planner_config, seed=case.seed), backend,
                                  LoopConfig(mode="sync"))
     try:
-        traj = run_episode(setup.world, controller, case.task.duration, seed=case.seed, pushes=case.task.pushes)
+        traj = run_task(setup.world, controller, case.task, seed=case.seed)
     finally:
         controller.close()
-    metrics = episode_metrics(traj, case.task)
-    metrics.update(planner_metrics(controller))
-    metrics.update({"controller": kind, "seed": case.seed, "policy": case.prior, "push": case.push,
-                    "wall_time_s": traj.wall_time})
-    return metrics
+    return episode_record(traj, case.task, controller, controller=kind, seed=case.seed, policy=case.prior,
+                          push=case.push, mode="sync")
 
 
 def _worker_init(cores_per_worker: int, counter) -> None:

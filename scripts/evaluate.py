@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--suite", default="robust", choices=sorted(SUITES))
-    p.add_argument("--seeds", type=positive(int), help="seeds per cell (default: the suite's, 5; smoke: 1)")
+    p.add_argument("--seeds", type=positive(int), help="seeds per cell (default 5; the smoke suite has one)")
     p.add_argument("--backend", default="mujoco", choices=["mujoco", "warp"])
     p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
@@ -35,7 +35,9 @@ def main(argv=None) -> int:
         planner = from_args(MPPIConfig, args, "planner.")
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
-    cases = SUITES[args.suite]() if args.seeds is None or args.suite == "smoke" else SUITES[args.suite](args.seeds)
+    if args.suite == "smoke" and args.seeds is not None:
+        p.error("--seeds: the smoke suite has one seed")
+    cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
     if args.priors:
         cases = [c for c in cases if c.prior in args.priors]
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
@@ -51,7 +53,10 @@ def main(argv=None) -> int:
         print(f"  [{done}/{total}] {r['policy']} {r['experiment']} {r['push']} seed {r['seed']} {r['controller']}: "
               f"fell {r['fell']}, lateral {r['lateral_rmse']:.3f} m ({r['wall_time_s']:.0f} s)", flush=True)
 
-    runs = run_suite(cases, planner, args.backend, args.workers, progress)
+    try:
+        runs = run_suite(cases, planner, args.backend, args.workers, progress)
+    finally:
+        partial.close()
     rows = verdicts(cases, runs)
     table = markdown_table(rows)
     holds = sum(r["holds"] for r in rows)
