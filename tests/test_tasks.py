@@ -77,3 +77,15 @@ def test_rgb_with_pushes_and_suite_smallest_case(setup):
                                                                             max_step=0.05), backend="mujoco")
     traj = run_episode(setup.world, rgb, 0.2, seed=0)
     assert not traj.fell and rgb.planner_stats().plans > 10
+
+
+def test_pushes_reach_the_world_in_async_mode_too(setup):
+    from rgb_warp.config import LoopConfig
+    from rgb_warp.loop import run_task
+
+    task = get_task("stand").with_(duration=0.5, pushes=(Push.impulse(0.1, 20.0, "left", duration=0.1),))
+    ctrl = make_controller(setup, task, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                           loop=LoopConfig(mode="async", planner_threads=1))
+    traj = run_task(setup.world, ctrl, task, seed=0, realtime=True)
+    ctrl.close()
+    assert traj.base_pos[:, 1].max() > 0.1 and ctrl.planner_stats().plans > 0
