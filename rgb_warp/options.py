@@ -47,6 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser, cls, prefix: str = "") -> Non
             kwargs["action"] = argparse.BooleanOptionalAction
         else:
             kwargs["type"] = meta["parse"] or (type(default) if isinstance(default, (int, float, str)) else str)
+            kwargs["metavar"] = f.name.upper() if meta["choices"] is None else None
             if meta["choices"] is not None:
                 kwargs["choices"] = meta["choices"]
             if meta["nargs"] is not None:
