@@ -36,17 +36,10 @@ class MPPIConfig:
     # which keeps the weighting's sharpness independent of the cost scale of a task
     temperature_mode: str = option("absolute", choices=TEMPERATURE_MODES,
                                    help="spread: lambda is multiplied by the std of each plan's sample costs")
-    # robustness: the temperature rises (never falls) until the weights' effective sample size is at least this
-    # fraction of N, so that a large task error or a disturbance does not make the update greedy (ESS -> 1)
-    min_ess: float = option(0.0, parse=float, help="ESS floor as a fraction of N (0: the paper's fixed lambda)")
-    # robustness: a trust region on the update, |z* - z_mean| <= max_step per knot and joint (0: none)
-    max_step: float = option(0.0, parse=float, help="bound on the update per knot and joint [rad] (0: none)")
     # robustness (the default): sigma adapts so that the weights' effective sample size stays near this fraction
     # of N, never above the configured sigma; 0: the paper's fixed sigma. See GaussianKnotSampler.
     ess_target: float = option(0.4, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
     ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
-    # robustness: the update is scaled by min(1, ESS / (damping_ess N)) (0: off): a greedy weighting moves less
-    damping_ess: float = option(0.0, parse=float, help="damp the update below this ESS fraction (0: off)")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
@@ -69,14 +62,8 @@ class MPPIConfig:
             raise ValueError(f"temperature_mode must be one of {TEMPERATURE_MODES}, got {self.temperature_mode!r}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
-        if not (self.max_step >= 0 and math.isfinite(self.max_step)):
-            raise ValueError(f"max_step must be >= 0 rad, got {self.max_step}")
-        if not 0.0 <= self.damping_ess < 1.0:
-            raise ValueError(f"damping_ess must be a fraction of N in [0, 1), got {self.damping_ess}")
         if not 0.0 <= self.ess_target < 1.0:
             raise ValueError(f"ess_target must be a fraction of N in [0, 1), got {self.ess_target}")
-        if not 0.0 <= self.min_ess < 1.0:
-            raise ValueError(f"min_ess must be a fraction of N in [0, 1), got {self.min_ess}")
 
     def horizon_steps(self, dt: float) -> int:
         steps = int(round(self.horizon / dt))
@@ -115,46 +102,18 @@ def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "abs
     return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
 
 
-ESS_FLOOR_STEPS = 96  # candidate temperatures lambda x 2^(k/4): up to ~1.2e7 x lambda
-
-
-def ess_floor_weights(costs: torch.Tensor, temperature: float, min_ess: float, mode: str = "absolute"):
-    """Importance weights at the smallest candidate temperature >= lambda whose ESS >= min_ess (a count), all
-    candidates evaluated at once: branch-free on the device, so it can live in a captured CUDA graph."""
-    finite = torch.isfinite(costs)
-    if mode == "spread":
-        temperature = temperature * _finite_std(costs, finite)
-    scales = 2.0 ** (torch.arange(ESS_FLOOR_STEPS, device=costs.device, dtype=costs.dtype) / 4)
-    s_min = torch.where(finite, costs, torch.inf).amin()
-    excess = torch.where(finite, costs - s_min, torch.inf)  # [N]
-    logits = -excess[None, :] / (temperature * scales[:, None])  # [K, N]
-    w = torch.nan_to_num(torch.softmax(logits, dim=-1), nan=0.0)
-    ess = 1.0 / (w**2).sum(-1).clamp_min(1e-30)
-    ok = ess >= min_ess
-    first = torch.where(ok.any(), ok.float().argmax(), ESS_FLOOR_STEPS - 1)
-    return w.index_select(0, first.view(1))[0]  # no .item(): capturable
-
-
 class MPPIUpdate:
     """The update rule: importance weights of the costs, mean + sum_n w_n eps_n (the seam for new rules:
     any object with ``weights(costs) -> [N]`` and ``step(weights, eps) -> [H, J]``)."""
 
-    def __init__(self, temperature: float, mode: str = "absolute", min_ess: float = 0.0, max_step: float = 0.0,
-                 damping_ess: float = 0.0):
-        self.temperature, self.mode, self.min_ess = temperature, mode, min_ess  # min_ess: a sample count
-        self.max_step, self.damping_ess = max_step, damping_ess  # damping_ess: a sample count
+    def __init__(self, temperature: float, mode: str = "absolute"):
+        self.temperature, self.mode = temperature, mode
 
     def weights(self, costs: torch.Tensor) -> torch.Tensor:
-        if self.min_ess > 1.0:
-            return ess_floor_weights(costs, self.temperature, self.min_ess, self.mode)
         return importance_weights(costs, self.temperature, self.mode)
 
     def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
-        step = torch.einsum("n,nhj->hj", weights, eps)
-        if self.damping_ess > 0:
-            ess = 1.0 / (weights**2).sum().clamp_min(1e-30)
-            step = step * (ess / self.damping_ess).clamp(max=1.0)
-        return step.clamp(-self.max_step, self.max_step) if self.max_step > 0 else step
+        return torch.einsum("n,nhj->hj", weights, eps)
 
 
 @dataclass
@@ -256,9 +215,9 @@ class KnotMPPI:
             sampler = GaussianKnotSampler(sigma, config.num_samples, self.generator,
                                           config.ess_target * config.num_samples, config.ess_rate)
         self.sampler = sampler
-        self.update = update if update is not None else MPPIUpdate(config.temperature, config.temperature_mode,
-                                           config.min_ess * config.num_samples, config.max_step,
-                                           config.damping_ess * config.num_samples)
+        if update is None:
+            update = MPPIUpdate(config.temperature, config.temperature_mode)
+        self.update = update
         self.lower = joint_range[:, 0].to(self.device, torch.float32)
         self.upper = joint_range[:, 1].to(self.device, torch.float32)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
@@ -355,7 +314,8 @@ class KnotMPPI:
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
         """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots, last costs,
-        stats [4]). ``run(targets [N, T, J])`` rolls out from the loaded state."""
+        stats [5]: ESS, diverged, overflowed, any finite, the sampler's noise scale). ``run(targets [N, T, J])``
+        rolls out from the loaded state."""
         mean_flat, prior_flat, command = torch.split(self._inputs, self._sizes)
         base, prior = mean_flat.view(self._shape), prior_flat.view(self._shape)
         ctx = self._context(prior, command)

@@ -73,8 +73,8 @@ def test_rgb_with_pushes_and_suite_smallest_case(setup):
     rows = verdicts(smoke(), runs)
     assert len(rows) == 1 and rows[0]["episodes"] == 1 and "holds" in rows[0]
     assert runs[1]["plans"] > 100 and runs[1]["push"].startswith("left 10 N s")
-    rgb = make_controller(setup, get_task("slow_walk"), "rgb", MPPIConfig(num_samples=4, min_ess=0.25,
-                                                                            max_step=0.05), backend="mujoco")
+    rgb = make_controller(setup, get_task("slow_walk"), "rgb", MPPIConfig(num_samples=4, ess_target=0.25),
+                     backend="mujoco")
     traj = run_episode(setup.world, rgb, 0.2, seed=0)
     assert not traj.fell and rgb.planner_stats().plans > 10
 
