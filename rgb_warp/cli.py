@@ -14,7 +14,7 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
-from dataclasses import replace  # noqa: E402
+from dataclasses import asdict, replace  # noqa: E402
 from datetime import datetime  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
           f"N {p.num_samples}, horizon {p.horizon} s, knots {p.num_knots}, sigma {p.sigma}, lambda {p.temperature}"
           + (f", {run.loop.planner_threads} planner threads" if run.loop.mode == "async" else ""))
     print(f"planner model: {run.model.options()}")
-    results = {"config": config_dict(run), "planner_model": str(run.model.options()), "runs": [], "summary": {},
+    results = {"config": asdict(run), "planner_model": str(run.model.options()), "runs": [], "summary": {},
                "plots": []}
     for name in run.task.names():
         task = run.task.build(name)
@@ -226,22 +226,13 @@ def main(argv=None) -> int:
             from rgb_warp.plots import plot_task
 
             results["plots"] += [str(path) for path in plot_task(task, first_traj, out)]
-    text = json.dumps(results, indent=2)
+    text = json.dumps(results, indent=2, default=str)  # paths and references as text
     (out / "results.json").write_text(text)
     if run.output.json:
         run.output.json.parent.mkdir(parents=True, exist_ok=True)
         run.output.json.write_text(text)
     print(f"\nresults (JSON, plots of seed {run.seeds[0]}) in {out.resolve()}")
     return 0
-
-
-def config_dict(run) -> dict:
-    """The run's configuration as JSON-able data (nested dataclasses -> dicts, other values -> str)."""
-    from dataclasses import fields, is_dataclass
-
-    return {f.name: config_dict(getattr(run, f.name)) if is_dataclass(getattr(run, f.name))
-            else (getattr(run, f.name) if isinstance(getattr(run, f.name), (int, float, bool, type(None)))
-                  else str(getattr(run, f.name))) for f in fields(run)}
 
 
 if __name__ == "__main__":

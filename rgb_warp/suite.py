@@ -12,7 +12,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rgb_warp.config import LoopConfig, PlannerModelConfig
 from rgb_warp.disturbances import Push
+from rgb_warp.factory import load_setup, make_controller
+from rgb_warp.loop import run_task
+from rgb_warp.metrics import episode_record
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
 
@@ -81,15 +85,8 @@ SUITES = {"smoke": smoke, "robust": robust, "full": full}
 
 def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", setups: dict | None = None) -> dict:
     """One episode of ``case`` with controller ``kind`` (sync mode); the metrics dict of run_warp.py."""
-    from rgb_warp.config import LoopConfig
-    from rgb_warp.factory import load_setup, make_controller
-    from rgb_warp.loop import run_task
-    from rgb_warp.metrics import episode_record
-
     setups = {} if setups is None else setups
     if case.prior not in setups:
-        from rgb_warp.config import PlannerModelConfig
-
         setups[case.prior] = load_setup(case.prior, planner=PlannerModelConfig().options())
     setup = setups[case.prior]
     controller = make_controller(setup, case.task, kind, replace(planner_config, seed=case.seed), backend,

@@ -11,10 +11,10 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import asdict
 from datetime import datetime
 from pathlib import Path
 
-from rgb_warp.cli import config_dict
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
 from rgb_warp.suite import SUITES, heat_map, markdown_table, run_suite, verdicts
@@ -63,8 +63,9 @@ def main(argv=None) -> int:
     summary = f"RGB >= RL in {holds}/{len(rows)} cells ({time.perf_counter() - start:.0f} s wall)"
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
-    (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": config_dict(planner),
-                                                "backend": args.backend, "cells": rows, "runs": runs}, indent=1))
+    (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),
+                                                "backend": args.backend, "cells": rows, "runs": runs}, indent=1,
+                                               default=str))
     heat_map(rows, out / "suite.png")
     print(f"results in {out.resolve()}")
     return 0
