@@ -9,7 +9,6 @@ import mujoco
 import numpy as np
 
 from rgb_warp.disturbances import Push, PushSchedule
-from rgb_warp.geometry import yaw_of  # noqa: F401  (re-exported: metrics, plots, tests)
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 from rgb_warp.robot import standing_state
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from rgb_warp.controllers import AsyncRGB, RGBController
-from rgb_warp.loop import Trajectory, yaw_of
+from rgb_warp.geometry import yaw_of
+from rgb_warp.loop import Trajectory
 from rgb_warp.tasks import Task, reference_at
 
 

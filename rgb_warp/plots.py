@@ -9,7 +9,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rgb_warp.loop import Trajectory, yaw_of  # noqa: E402
+from rgb_warp.geometry import yaw_of  # noqa: E402
+from rgb_warp.loop import Trajectory  # noqa: E402
 from rgb_warp.metrics import heading_frame_velocity, moving_average, task_references  # noqa: E402
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT  # noqa: E402
 from rgb_warp.tasks import Task  # noqa: E402

@@ -10,7 +10,8 @@ import torch
 
 from rgb_warp.config import LoopConfig
 from rgb_warp.factory import make_controller
-from rgb_warp.loop import perturbed_start, run_episode, yaw_of
+from rgb_warp.geometry import yaw_of
+from rgb_warp.loop import perturbed_start, run_episode
 from rgb_warp.metrics import episode_metrics, planner_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.tasks import get_task
