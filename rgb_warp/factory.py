@@ -13,6 +13,7 @@ from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
 from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
+from rgb_warp.rollout_prior import RolloutPrior, chunk_steps
 from rgb_warp.tasks import Task
 
 
@@ -57,6 +58,8 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
     """``warp_options`` go to WarpBackend (e.g. solver_early_exit)."""
     name = resolve_backend(name)
     steps = config.horizon_steps(model.opt.timestep)
+    if config.prior_in_loop:
+        warp_options.setdefault("chunk_steps", chunk_steps(model.opt.timestep))
     if name == "mujoco":
         from rgb_warp.backends.mujoco import MujocoBackend
 
@@ -68,6 +71,9 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
 
 def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "auto", **planner_kwargs) -> KnotMPPI:
     rollout_backend = make_backend(backend, setup.planner_model, config)
+    if config.prior_in_loop:
+        planner_kwargs.setdefault("rollout_prior", RolloutPrior(setup.policy, setup.info.q_default,
+                                                                config.num_samples, rollout_backend.device))
     return KnotMPPI(config, rollout_backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
                     task.cost(), setup.gains(), **planner_kwargs)
 

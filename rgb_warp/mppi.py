@@ -13,6 +13,7 @@ from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.costs import CostContext
 from rgb_warp.options import option, positive
+from rgb_warp.rollout_prior import PriorContext, RolloutPrior, chunk_steps, closed_loop_rollout, policy_steps
 from rgb_warp.sampling import GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
@@ -42,6 +43,10 @@ class MPPIConfig:
     ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
+    # beyond the paper: each rollout runs the policy on its own state every 0.02 s, the knots are residuals on
+    # its targets (rgb_warp.rollout_prior); plans start at the prior's steps
+    prior_in_loop: bool = option(False, help="closed-loop prior rollouts: the policy runs inside every rollout "
+                                             "and the sampled knots are residuals (use with a long --horizon)")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
@@ -193,7 +198,7 @@ class KnotMPPI:
 
     def __init__(self, config: MPPIConfig, backend: RolloutBackend, joint_names: Sequence[str],
                  joint_range: torch.Tensor, cost: CostCallable, gains: Gains | None = None,
-                 sampler=None, update=None, capture_plan: bool = True):
+                 sampler=None, update=None, capture_plan: bool = True, rollout_prior: RolloutPrior | None = None):
         self.config = config
         self.backend = backend
         self.cost = cost
@@ -225,8 +230,19 @@ class KnotMPPI:
         step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * backend.timestep
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         H = config.num_knots
-        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command]
+        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command (| the
+        # rollouts' prior context)]
         self._sizes = (H * J, H * J, 3)
+        self.rollout_prior = rollout_prior
+        if config.prior_in_loop != (rollout_prior is not None):
+            raise ValueError("MPPIConfig.prior_in_loop needs a RolloutPrior (and a RolloutPrior needs prior_in_loop)")
+        if rollout_prior is not None:
+            if not backend.supports_chunks:
+                raise ValueError(f"the prior-in-the-loop mode needs a backend that rolls out in chunks; the "
+                                 f"{backend.name!r} backend does not")
+            self._chunk_steps = chunk_steps(backend.timestep)
+            self.policy_steps = policy_steps(config.horizon)
+            self._sizes += (rollout_prior.context_size(self.policy_steps),)
         self._inputs = torch.zeros(sum(self._sizes), device=self.device)
         self._staging = torch.zeros(self._inputs.shape, pin_memory=self.device.type == "cuda")
         gains = gains or Gains(np.zeros(J), np.zeros(J), np.full(J, np.inf))
@@ -256,9 +272,10 @@ class KnotMPPI:
         return torch.clamp(knots, self.lower, self.upper)
 
     def plan(self, state: SimState, mean_knots: torch.Tensor, prior_knots: torch.Tensor | None = None,
-             command=(0.0, 0.0, 0.0), prior_step: int = 0) -> Plan:
+             command=(0.0, 0.0, 0.0), prior_step: int = 0, prior_context: PriorContext | None = None) -> Plan:
         """Refine ``mean_knots`` [H, J] from ``state``; ``prior_knots`` (default: the mean) are the prior's
-        un-refined knots, ``command`` the prior's (vx, vy, wz) (both for the cost context).
+        un-refined knots, ``command`` the prior's (vx, vy, wz) (both for the cost context); ``prior_context``:
+        the world's prior at ``state`` (prior-in-the-loop mode only; the plan must start at a policy step).
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
         the update is skipped (the mean knots are returned) and counted. One host sync, at the end."""
@@ -267,8 +284,16 @@ class KnotMPPI:
         if mean_knots.shape != self._shape or prior_knots.shape != self._shape:
             raise ValueError(f"knots have shapes {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}; "
                              f"the planner expects {self._shape} (knots x joints)")
-        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32)],
-                  out=self._staging)
+        inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32)]
+        if self.rollout_prior is not None:
+            if prior_context is None:
+                raise ValueError("the prior-in-the-loop planner needs the world's prior context for each plan")
+            context = torch.as_tensor(prior_context.flat(), dtype=torch.float32)
+            if context.numel() != self._sizes[-1]:
+                raise ValueError(f"prior context has {context.numel()} values, the planner expects "
+                                 f"{self._sizes[-1]} ({self.policy_steps} policy steps)")
+            inputs.append(context)
+        torch.cat(inputs, out=self._staging)
         self._inputs.copy_(self._staging, non_blocking=True)
         self.backend.load_state(state)
         if self._capture_wanted:
@@ -316,7 +341,7 @@ class KnotMPPI:
         """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots, last costs,
         stats [5]: ESS, diverged, overflowed, any finite, the sampler's noise scale). ``run(targets [N, T, J])``
         rolls out from the loaded state."""
-        mean_flat, prior_flat, command = torch.split(self._inputs, self._sizes)
+        mean_flat, prior_flat, command, *context = torch.split(self._inputs, self._sizes)
         base, prior = mean_flat.view(self._shape), prior_flat.view(self._shape)
         ctx = self._context(prior, command)
         mean = base
@@ -325,7 +350,13 @@ class KnotMPPI:
         any_finite = torch.ones((), dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
             eps = self.sampler(mean)
-            rollout = run(spline.interpolate(self.clip(mean + eps), self.W))
+            targets = spline.interpolate(self.clip(mean + eps), self.W)
+            if self.rollout_prior is None:
+                rollout = run(targets)
+            else:  # the residuals on the prior's own targets, which the rollouts compute as they go
+                rollout = closed_loop_rollout(self.backend, targets - ctx.prior_targets, prior[0],
+                                              self.rollout_prior, context[0], self.policy_steps,
+                                              self._chunk_steps, self.clip)
             costs = self.cost(rollout, ctx)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)

@@ -134,7 +134,8 @@ def build_observation(
     q_default: torch.Tensor,
 ) -> torch.Tensor:
     """[B, 100] policy observation from MuJoCo state (qpos [B,7+J], qvel [B,6+J]), command [B,3] = (vx, vy, wz)."""
-    gravity = torch.tensor([0.0, 0.0, -1.0], dtype=qpos.dtype, device=qpos.device).expand(qpos.shape[0], 3)
+    gravity = torch.zeros_like(qpos[:, :3])  # (0, 0, -1) made on the device: capturable in a CUDA graph
+    gravity[:, 2] = -1.0
     terms = {
         "actions": last_action,
         "base_ang_vel": qvel[:, 3:6] * ANG_VEL_SCALE,  # free-joint angular velocity is in the body frame

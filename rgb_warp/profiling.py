@@ -1,6 +1,7 @@
 """Planner throughput: plan latency vs bare physics, per backend and sample count."""
 from __future__ import annotations
 
+import functools
 import platform
 import time
 from dataclasses import replace
@@ -15,6 +16,7 @@ from rgb_warp.controllers import RLController
 from rgb_warp.factory import Setup, load_setup, make_backend
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.robot import PlannerModelOptions, standing_state
+from rgb_warp.rollout_prior import PriorContext, RolloutPrior, policy_steps
 from rgb_warp.tasks import get_task
 
 
@@ -53,21 +55,29 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     base = config or MPPIConfig()
     config = MPPIConfig(**{**base.__dict__, "num_samples": num_samples})
     backend = make_backend(backend_name, setup.planner_model, config, **warp_options)
+    rollout_prior = context = None
+    if config.prior_in_loop:
+        rollout_prior = RolloutPrior(setup.policy, setup.info.q_default, num_samples, backend.device)
+        later = policy_steps(config.horizon) - 1
+        context = PriorContext(np.zeros(setup.policy.num_joints), np.zeros((later, 2)),
+                               np.tile([1.0, 0.0, 0.0], (later, 1)))
     planner = KnotMPPI(config, backend, setup.info.joint_names, torch.tensor(setup.info.joint_range),
-                       get_task("straight_walk").cost(), setup.gains(), capture_plan=capture_plan)
+                       get_task("straight_walk").cost(), setup.gains(), capture_plan=capture_plan,
+                       rollout_prior=rollout_prior)
+    plan = functools.partial(planner.plan, prior_context=context)
     state = walking_state(setup)
     planner.reset(state.qpos)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
     targets = noisy_targets(planner, mean)
     device = backend.device
     for _ in range(warmup):
-        planner.plan(state, mean)
+        plan(state, mean)
         backend.rollout(state, targets)
     _sync(device)
     plan_times, physics_times = [], []
     for _ in range(plans):
         t0 = time.perf_counter()
-        planner.plan(state, mean)
+        plan(state, mean)
         _sync(device)
         plan_times.append(time.perf_counter() - t0)
     for _ in range(plans):
@@ -85,6 +95,8 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
         "backend": backend.name,
         "num_samples": num_samples,
         "horizon_steps": planner.horizon_steps,
+        "horizon": config.horizon,
+        "prior_in_loop": config.prior_in_loop,
         "plan": plan,
         "physics": physics,
         "plan_over_physics": plan["median_ms"] / physics["median_ms"],

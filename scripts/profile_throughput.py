@@ -36,6 +36,10 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="N 16 and 32, 5 plans: a smoke run")
     p.add_argument("--planner-model", default="full", choices=PLANNER_MODELS)
     p.add_argument("--planner-dt", type=float, help="rollout timestep [s] (default 0.002)")
+    p.add_argument("--horizons", type=float, nargs="+", help="plan horizons [s] (default: MPPIConfig's 0.02)")
+    p.add_argument("--prior-in-loop", action="store_true",
+                   help="closed-loop prior rollouts (the policy inside every rollout; 'physics' stays open loop)")
+    p.add_argument("--knots", type=int, default=2, help="H")
     p.add_argument("--overhead", action="store_true", help="also time mujoco.rollout against raw mj_step calls")
     p.add_argument("--levers", nargs="*", metavar="NAME",
                    help="instead: the planner-model levers (all, or those named; see rgb_warp.profiling.LEVERS)"
@@ -71,7 +75,9 @@ def main(argv=None) -> int:
     if args.breakdown and not torch.cuda.is_available():
         p.error("--breakdown times CUDA kernels: it needs a GPU")
     rows = []
-    for backend in args.backends:
+    configs = [MPPIConfig(horizon=h, num_knots=args.knots, prior_in_loop=args.prior_in_loop)
+               for h in (args.horizons or [MPPIConfig.horizon])]
+    for backend, config in ((b, c) for b in args.backends for c in configs):
         for n in args.samples:
             if backend == "mujoco" and n > args.max_cpu_samples:
                 continue
@@ -79,17 +85,20 @@ def main(argv=None) -> int:
                 print(f"skipping warp N={n}: Warp's CPU device is for correctness, not speed")
                 continue
             for capture in ([True, False] if backend == "warp" and torch.cuda.is_available() else [True]):
-                row = profile_one(setup, backend, n, args.plans, args.warmup, capture_plan=capture)
+                row = profile_one(setup, backend, n, args.plans, args.warmup, config, capture_plan=capture)
                 rows.append(row)
                 plan = row["plan"]
-                print(f"{row['backend']:>7} N={n:>5}  plan {plan['median_ms']:8.2f} ms (mean {plan['mean_ms']:.2f},"
+                print(f"{row['backend']:>7} h={config.horizon:.2f} N={n:>5}  plan {plan['median_ms']:8.2f} ms"
+                      f" (mean {plan['mean_ms']:.2f},"
                       f" p95 {row['plan']['p95_ms']:.2f})  physics {row['physics']['median_ms']:8.2f} ms"
                       f"  plan/physics {row['plan_over_physics']:.2f}  {row['steps_per_s']/1e6:.3f} M steps/s"
                       f"  graph={row['graph']}  [{row['device']}]", flush=True)
-    print("\n| backend | N | plan median [ms] | mean | p95 | bare physics [ms] | plan/physics | M steps/s | graph |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("\n| backend | prior in loop | horizon [s] | N | plan median [ms] | mean | p95 | bare physics [ms] |"
+          " plan/physics | M steps/s | graph |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['backend']} | {r['num_samples']} | {r['plan']['median_ms']:.2f} | {r['plan']['mean_ms']:.2f} |"
+        print(f"| {r['backend']} | {r['prior_in_loop']} | {r['horizon']:.2f} | {r['num_samples']} |"
+              f" {r['plan']['median_ms']:.2f} | {r['plan']['mean_ms']:.2f} |"
               f" {r['plan']['p95_ms']:.2f} | {r['physics']['median_ms']:.2f} | {r['plan_over_physics']:.2f} |"
               f" {r['steps_per_s']/1e6:.3f} | {r['graph']} |")
     result = {"environment": env, "rows": rows}

@@ -16,6 +16,7 @@ from rgb_warp.controllers import RLController
 from rgb_warp.costs import CostContext
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.robot import standing_state
+from rgb_warp.rollout_prior import PriorContext, RolloutPrior, closed_loop_rollout
 from rgb_warp.tasks import get_task
 
 warp_backend = pytest.importorskip("rgb_warp.backends.warp")
@@ -155,3 +156,51 @@ def test_graphed_plan_matches_eager_plan(model, start_states, info):
     first, second = (planner.plan(state, mean) for _ in range(2))
     assert planner.graph_mode == "plan"
     assert torch.isfinite(first.costs).all() and not torch.equal(first.costs, second.costs)
+
+
+def _closed_loop(backend, policy, info, state, residual):
+    """Zero/noisy residuals on the prior rolled out closed loop (two policy periods) from a walking state."""
+    prior = RolloutPrior(policy, info.q_default, residual.shape[0], backend.device)
+    context = torch.tensor([0.0] * 29 + [0.5, -2.6] + [1.0, 0.0, 0.0], device=backend.device)
+    first = torch.tensor(info.q_default, dtype=torch.float32, device=backend.device)
+    clip = lambda x: x
+    backend.load_state(state)
+    return closed_loop_rollout(backend, residual.to(backend.device), first, prior, context, 2, 10, clip)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("device", DEVICES)
+def test_parity_closed_loop_rollouts(model, policy, info, start_states, device):
+    """The prior-in-the-loop chunks (chunk graphs + a torch policy call between them) on MuJoCo Warp agree with
+    chained mujoco.rollout chunks, within the open-loop tolerances."""
+    state = start_states["walking_375"]
+    residual = 0.05 * torch.randn(N, 20, 29, generator=torch.Generator().manual_seed(5))
+    warp = warp_backend.WarpBackend(model, N, 20, device=device, chunk_steps=10)
+    assert set(warp.graphs) == {(0, 20), (0, 10), (10, 20)}
+    rw = _closed_loop(warp, policy, info, state, residual)
+    rm = _closed_loop(MujocoBackend(model, N, 20), policy, info, state, residual)
+    assert (rw.qpos.cpu() - rm.qpos).abs().max() < QPOS_TOL
+    assert (rw.qvel.cpu() - rm.qvel).abs().max() < QVEL_TOL
+    assert (rw.targets.cpu() - rm.targets).abs().max() < 1e-2  # the second period's policy targets
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="whole-plan CUDA graphs need a GPU")
+def test_graphed_closed_loop_plan_matches_eager_plan(model, policy, info, start_states):
+    """Prior in the loop: the whole plan, policy calls between the chunks included, is one CUDA graph and gives
+    the eager plan's knots for the same noise."""
+    state = start_states["walking_600"]
+    config = MPPIConfig(num_samples=64, horizon=0.06, prior_in_loop=True)
+    mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
+    noise = (0.2 * torch.randn(64, 2, 29, generator=torch.Generator().manual_seed(3))).cuda()
+    context = PriorContext(np.zeros(29), np.array([[0.5, -2.6], [0.6, -2.5]]), np.array([[1.0, 0, 0]] * 2))
+    knots = {}
+    for capture in (True, False):
+        backend = warp_backend.WarpBackend(model, 64, 30, device="cuda", chunk_steps=10)
+        planner = KnotMPPI(config, backend, info.joint_names, torch.tensor(info.joint_range),
+                           get_task("straight_walk").cost(), sampler=lambda m: noise, capture_plan=capture,
+                           rollout_prior=RolloutPrior(policy, info.q_default, 64, "cuda"))
+        knots[capture] = planner.plan(state, mean, prior_context=context).knots.cpu()
+        assert planner.graph_mode == ("plan" if capture else "horizon")
+    torch.testing.assert_close(knots[True], knots[False], atol=1e-4, rtol=0)
+    assert not torch.allclose(knots[True], mean)

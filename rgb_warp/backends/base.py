@@ -65,6 +65,9 @@ class RolloutBackend(ABC):
       backend's buffers, valid until the next rollout);
     - ``capture_plan(iterate, generators, reset)``: optional; capture ``iterate(run_loaded)`` (a whole planning
       iteration) as one graph and return its replay function, or None where the backend cannot;
+    - ``run_chunk(start, targets [N, n, J])``: optional (the prior-in-the-loop mode); steps start..start+n of
+      the horizon, continuing from the previous chunk (from the loaded state when start is 0); returns the
+      last states (qpos [N, nq], qvel [N, nv]); ``loaded_rollout()`` then gives the whole horizon's Rollout;
     - ``graph_mode``: what the backend replays by itself ("horizon" or "none");
     - ``close()``: free threads and device buffers.
     ``rollout(state, targets)`` is load + run with outputs that stay valid (tests, profiling).
@@ -101,6 +104,24 @@ class RolloutBackend(ABC):
         """``generators``: the random generators ``iterate`` draws from (they advance on each replay); ``reset``:
         called after the capture's warm-up runs so that they leave no trace (e.g. an adaptive sampler's state)."""
         return None
+
+    @property
+    def supports_chunks(self) -> bool:
+        return type(self).run_chunk is not RolloutBackend.run_chunk
+
+    def run_chunk(self, start: int, targets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError(f"the {self.name!r} backend cannot roll out in chunks (prior-in-the-loop mode)")
+
+    def loaded_rollout(self) -> Rollout:
+        raise NotImplementedError(f"the {self.name!r} backend cannot roll out in chunks (prior-in-the-loop mode)")
+
+    def _check_chunk(self, start: int, targets: torch.Tensor) -> int:
+        stop = start + targets.shape[1]
+        if targets.shape[0] != self.num_samples or targets.shape[2] != self.model.nu or not 0 <= start < stop \
+                or stop > self.horizon_steps:
+            raise ValueError(f"chunk of shape {tuple(targets.shape)} at step {start} does not fit the backend's "
+                             f"(N={self.num_samples}, T={self.horizon_steps}, J={self.model.nu})")
+        return stop
 
     def rollout(self, state: SimState, targets: torch.Tensor) -> Rollout:
         self.load_state(state)

@@ -27,6 +27,7 @@ class MujocoBackend(RolloutBackend):
         self._controls = np.empty((num_samples, horizon_steps, model.nu))
         self._qpos_slice = slice(1, 1 + model.nq)  # FULLPHYSICS = [time, qpos, qvel, act, ...]
         self._qvel_slice = slice(1 + model.nq, 1 + model.nq + model.nv)
+        self._chunk_states: dict[int, np.ndarray] = {}  # chunk length -> output buffer
         self._state: SimState | None = None
 
     def load_state(self, state: SimState) -> None:
@@ -42,29 +43,46 @@ class MujocoBackend(RolloutBackend):
 
     def run_loaded(self, targets: torch.Tensor) -> Rollout:
         self._check_targets(targets)
+        self.run_chunk(0, targets)
+        return self.loaded_rollout()
+
+    def run_chunk(self, start: int, targets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One mujoco.rollout of the chunk's steps: from the loaded state (start 0, with its warm start) or from
+        each rollout's last state (the solver's warm start is not part of the state: it starts cold there)."""
+        stop = self._check_chunk(start, targets)
         state = self._state
         if state is None:
-            raise RuntimeError("MujocoBackend.run_loaded before load_state")
-        self._controls[:] = targets.detach().cpu().numpy()
-        self._pool.rollout(
-            self.model,
-            self._datas,
-            self._initial_state(state)[None],
-            self._controls,
-            initial_warmstart=state.qacc_warmstart[None],
-            state=self._states,
-        )
-        as_torch = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)
+            raise RuntimeError("MujocoBackend.run_chunk before load_state")
+        controls = np.ascontiguousarray(targets.detach().cpu().numpy(), dtype=float)
+        states = self._chunk_states.get(stop - start)
+        if states is None:
+            states = self._chunk_states[stop - start] = np.empty((self.num_samples, stop - start, self._state_size))
+        if start == 0:
+            initial, warmstart = self._initial_state(state)[None], state.qacc_warmstart[None]
+        else:
+            initial, warmstart = self._states[:, start - 1], None
+        self._pool.rollout(self.model, self._datas, np.ascontiguousarray(initial), controls,
+                           initial_warmstart=warmstart, state=states)
+        self._states[:, start:stop] = states
+        self._controls[:, start:stop] = controls
+        last = self._as_torch(states[:, -1])
+        return last[:, self._qpos_slice], last[:, self._qvel_slice]
+
+    def loaded_rollout(self) -> Rollout:
+        state = self._state
         times = state.time + self.timestep * np.arange(1, self.horizon_steps + 1)
         return Rollout(
-            qpos=as_torch(self._states[..., self._qpos_slice]),
-            qvel=as_torch(self._states[..., self._qvel_slice]),
-            targets=targets,
-            time=as_torch(times),
-            qpos0=as_torch(state.qpos),
-            qvel0=as_torch(state.qvel),
+            qpos=self._as_torch(self._states[..., self._qpos_slice]),
+            qvel=self._as_torch(self._states[..., self._qvel_slice]),
+            targets=self._as_torch(self._controls),
+            time=self._as_torch(times),
+            qpos0=self._as_torch(state.qpos),
+            qvel0=self._as_torch(state.qvel),
             dt=self.timestep,
         )
+
+    def _as_torch(self, x: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(x, dtype=torch.float32, device=self.device)
 
     def close(self) -> None:
         self._pool.close()

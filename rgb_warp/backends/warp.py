@@ -66,7 +66,9 @@ class WarpBackend(RolloutBackend):
         njmax: int | None = None,
         use_graph: bool = True,
         solver_early_exit: bool = True,
+        chunk_steps: int | None = None,
     ):
+        """chunk_steps: the prior-in-the-loop mode's chunk length (a graph per chunk is captured too)."""
         device = device or default_device()
         super().__init__(model, num_samples, horizon_steps, device)
         wp.init()
@@ -104,40 +106,48 @@ class WarpBackend(RolloutBackend):
         self._overflow = wp.to_torch(self.d.overflow)
         self.solver_niter = wp.to_torch(self.d.solver_niter)  # per world, of the last step (profiling)
         self._time_offsets = self.timestep * torch.arange(1, T + 1, dtype=torch.float32, device=self.device)
-        self.graph = None
+        self.graphs: dict[tuple[int, int], object] = {}  # (start, stop) -> Warp graph of those steps
+        self._capturing = False  # inside capture_plan's capture: launch the kernels, not a graph
         if use_graph:
-            self._capture()
+            spans = [(0, T)]
+            if chunk_steps is not None:
+                spans += [(a, min(a + chunk_steps, T)) for a in range(0, T, chunk_steps)]
+            self._capture(sorted(set(spans)))
 
-    def _launch_horizon(self) -> None:
+    def _launch_steps(self, start: int, stop: int) -> None:
+        """Steps start..stop of the horizon; from the loaded state (a broadcast) when start is 0."""
         N, nu = self.num_samples, self.model.nu
-        src = self._wp
-        wp.launch(kernels.broadcast_state, dim=N, inputs=[src["qpos"], src["qvel"], src["act"], src["warmstart"],
-                  src["time"], self.d.qpos, self.d.qvel, self.d.act, self.d.qacc_warmstart, self.d.time,
-                  self.d.overflow])
+        if start == 0:
+            src = self._wp
+            wp.launch(kernels.broadcast_state, dim=N, inputs=[src["qpos"], src["qvel"], src["act"],
+                      src["warmstart"], src["time"], self.d.qpos, self.d.qvel, self.d.act, self.d.qacc_warmstart,
+                      self.d.time, self.d.overflow])
         width = max(self.model.nq, self.model.nv)
-        for t in range(self.horizon_steps):
+        for t in range(start, stop):
             wp.launch(kernels.write_ctrl, dim=(N, nu), inputs=[self._wp_targets, t, self.d.ctrl])
             mjw.step(self.m, self.d)
             wp.launch(kernels.record_state, dim=(N, width), inputs=[self.d.qpos, self.d.qvel, t, self._wp_qpos,
                       self._wp_qvel])
 
-    def _capture(self) -> None:
+    def _capture(self, spans: list[tuple[int, int]]) -> None:
+        """One graph per span of steps (the whole horizon; or each chunk of the prior-in-the-loop mode)."""
         gc.collect()  # an unreachable older CUDA graph must not be destroyed during this capture
         try:
             with wp.ScopedDevice(self.wp_device):
-                self._launch_horizon()  # compile and warm up outside the capture
-                wp.synchronize_device(self.wp_device)
-                with wp.ScopedCapture(device=self.wp_device) as capture:
-                    self._launch_horizon()
-            self.graph = capture.graph
+                for start, stop in spans:
+                    self._launch_steps(start, stop)  # compile and warm up outside the capture
+                    wp.synchronize_device(self.wp_device)
+                    with wp.ScopedCapture(device=self.wp_device) as capture:
+                        self._launch_steps(start, stop)
+                    self.graphs[start, stop] = capture.graph
         except Exception as exc:  # capture can fail for driver/feature reasons: say so, run eagerly
             warnings.warn(f"MuJoCo Warp: graph capture failed on {self.wp_device} ({exc}); the Warp backend runs "
                           f"eagerly (slower)", RuntimeWarning, stacklevel=2)
-            self.graph = None
+            self.graphs = {}
 
     @property
     def graph_mode(self) -> str:
-        return "horizon" if self.graph is not None else "none"
+        return "horizon" if self.graphs else "none"
 
     def capture_plan(self, iterate, generators, reset=None):
         """Capture ``iterate(run)`` (a whole planning iteration: torch and Warp on one stream) as one CUDA graph
@@ -159,9 +169,11 @@ class WarpBackend(RolloutBackend):
             wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
             with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
                 wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
+                self._capturing = True
                 try:
-                    outputs = iterate(lambda targets: self._run(targets, replay=False))
+                    outputs = iterate(self.run_loaded)
                 finally:
+                    self._capturing = False
                     wp.capture_end(stream=wp_stream)
             if reset is not None:  # the warm-up and capture ran iterate's state updates: undo them
                 torch.cuda.current_stream(self.device).wait_stream(stream)
@@ -193,24 +205,28 @@ class WarpBackend(RolloutBackend):
         """Roll out from the loaded state (device-only). The returned tensors are views of the backend's buffers,
         valid until the next rollout."""
         self._check_targets(targets)
-        return self._run(targets, replay=True)
+        self.run_chunk(0, targets)
+        return self.loaded_rollout()
 
-    def _run(self, targets: torch.Tensor, replay: bool) -> Rollout:
-        """replay=False inside a caller's capture: launch the kernels themselves on Warp's capturing stream."""
-        self._targets.copy_(targets)
-        if self.device.type == "cuda" and not replay:
-            self._launch_horizon()  # inside the caller's capture: keep Warp's (capturing) scoped stream
+    def run_chunk(self, start: int, targets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        stop = self._check_chunk(start, targets)
+        self._targets[:, start:stop].copy_(targets)
+        if self.device.type == "cuda" and self._capturing:
+            self._launch_steps(start, stop)  # inside the caller's capture: keep Warp's (capturing) scoped stream
         elif self.device.type == "cuda":
             with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
-                self._launch(replay)
+                self._launch(start, stop)
         else:
             with _CPU_LAUNCH_LOCK, wp.ScopedDevice(self.wp_device):
-                self._launch(replay)
+                self._launch(start, stop)
+        return self._qpos[:, stop - 1], self._qvel[:, stop - 1]
+
+    def loaded_rollout(self) -> Rollout:
         src = self._state_src
         return Rollout(
             qpos=self._qpos,
             qvel=self._qvel,
-            targets=targets,
+            targets=self._targets,
             time=src["time"] + self._time_offsets,
             qpos0=src["qpos"],
             qvel0=src["qvel"],
@@ -218,8 +234,9 @@ class WarpBackend(RolloutBackend):
             dt=self.timestep,
         )
 
-    def _launch(self, replay: bool) -> None:
-        if replay and self.graph is not None:
-            wp.capture_launch(self.graph)
+    def _launch(self, start: int, stop: int) -> None:
+        graph = self.graphs.get((start, stop))
+        if graph is not None:
+            wp.capture_launch(graph)
         else:
-            self._launch_horizon()
+            self._launch_steps(start, stop)

@@ -29,7 +29,7 @@ class AsyncRGB(RGBController):
         super().reset(data)
         self._cond = threading.Condition()
         self._stop = threading.Event()
-        self._snapshot: tuple | None = None  # (sequence, state, prior target, its generation, command)
+        self._snapshot: tuple | None = None  # (sequence, state, prior target, its generation, command, context)
         self._taken = 0  # sequence number of the newest snapshot a planner took
         self._error: BaseException | None = None
         self._threads: list[threading.Thread] = []
@@ -52,8 +52,9 @@ class AsyncRGB(RGBController):
         """One discarded plan per planner before the world starts: CUDA-graph capture (and compilation) must
         not eat into the real-time episode, and two threads must not capture at once."""
         knots = torch.as_tensor(self.prior.q_des, dtype=torch.float32).expand(self.planner.config.num_knots, -1)
+        context = self.snapshot_context(state.time)
         for planner in self.planners:
-            planner.plan(state, knots, knots, self.prior.current_command)
+            planner.plan(state, knots, knots, self.prior.current_command, prior_context=context)
             planner.reset(state.qpos)  # statistics and adaptive-noise state start with the episode
 
     def warm_start_source(self):
@@ -104,12 +105,15 @@ class AsyncRGB(RGBController):
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
+        offer = self.prior.stepped or not self.prior_in_loop  # prior in the loop: plans start at its steps
+        context = self.snapshot_context(data.time) if offer else None
         with self._cond:
-            sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
-            self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
-                              self.prior.current_command)
+            if offer:
+                sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
+                self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
+                                  self.prior.current_command, context)
+                self._cond.notify()
             latest = self._latest
-            self._cond.notify()
         return self.apply(latest, data.time, q_rl)
 
     def end_episode(self) -> None:

@@ -84,20 +84,30 @@ class RGBController:
     def warm_start_source(self) -> Plan | None:
         return self._warm
 
+    @property
+    def prior_in_loop(self) -> bool:
+        """The planners roll the prior out closed loop: they plan from the world's state at the prior's steps."""
+        return self.planner.rollout_prior is not None
+
     def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int) -> torch.Tensor:
         """The next plan's mean: the previous plan shifted to start at t if it refined the same prior target
-        (a warm start), else the prior's knots."""
+        (a warm start), else the prior's knots. Prior in the loop every plan has a new prior target, so the
+        residual starts at zero each time (measured: residuals carried over random-walk, and the G1 falls)."""
         previous = self.warm_start_source()
         if previous is None or not self.warm_start or previous.prior_step != generation:
             return prior_knots
         return previous.shifted_knots(t)
 
+    def snapshot_context(self, t: float):
+        """The prior's context for a plan from the world's state now (prior in the loop), else None."""
+        return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
+
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
-                  command: np.ndarray) -> AppliedPlan:
+                  command: np.ndarray, context=None) -> AppliedPlan:
         prior_knots = torch.as_tensor(prior_target, dtype=torch.float32).expand(planner.config.num_knots, -1)
         start = time.perf_counter()
         mean = self.mean_knots(state.time, prior_knots, generation)
-        plan = planner.plan(state, mean, prior_knots, command, prior_step=generation)
+        plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context)
         self.stats.plan_latencies.append(time.perf_counter() - start)
         self.stats.plan_times.append(state.time)
         return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps))

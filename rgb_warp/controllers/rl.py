@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 
 from rgb_warp.prior import POLICY_DT, Policy, PriorController
+from rgb_warp.rollout_prior import PriorContext, prior_context
 from rgb_warp.schedules import CommandSchedule
 
 
@@ -23,17 +24,24 @@ class RLController:
     def reset(self, data: mujoco.MjData | None) -> None:
         self.prior = PriorController(self.policy, self.q_default)
         self.step_count = 0
+        self.stepped = False
         self.generation = 0  # how many targets the policy has produced: which prior target q_des is
         self.q_des = np.array(self.q_default, dtype=float)
         self.current_command = np.asarray(self.command.first(), dtype=float)
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
-        if self.step_count % self.decimation == 0:
+        self.stepped = self.step_count % self.decimation == 0  # a new target this step
+        if self.stepped:
             self.current_command = self.command(data.time)
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command)
             self.generation += 1
         self.step_count += 1
         return self.q_des
+
+    def rollout_context(self, t: float, num_policy_steps: int) -> PriorContext:
+        """What a prior-in-the-loop plan starting now (just after a policy step) needs of this prior."""
+        return prior_context(self.prior.clock, self.command, self.prior.last_action.cpu().numpy(), t,
+                             num_policy_steps)
 
     def close(self) -> None:
         pass

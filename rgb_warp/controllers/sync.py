@@ -13,7 +13,8 @@ REPLAN_RATE = 280.0  # [Hz] of simulated time: the paper's average planner updat
 
 
 class SyncRGB(RGBController):
-    """Plans every 1/replan_rate s of simulated time from the world's current state."""
+    """Plans every 1/replan_rate s of simulated time from the world's current state (prior in the loop: at the
+    first of the prior's steps due)."""
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
                  warm_start: bool = True):
@@ -30,9 +31,12 @@ class SyncRGB(RGBController):
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
-        if self._latest is None or data.time + 1e-9 >= self.next_plan_time:
+        due = self._latest is None or data.time + 1e-9 >= self.next_plan_time
+        if self.prior_in_loop and not self.prior.stepped:
+            due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
+        if due:
             self._latest = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
-                                          self.prior.current_command)
+                                          self.prior.current_command, self.snapshot_context(data.time))
             self._warm = self._latest.plan
             while self.next_plan_time <= data.time + 1e-9:
                 self.next_plan_time += self.replan_period
