@@ -21,7 +21,17 @@ TEMPERATURE_MODES = ("absolute", "spread")
 
 
 def _joints(text: str):
-    return text if text in ("all", "legs") else [j.strip() for j in text.split(",")]
+    return text if text in ("all", "legs", "none") else [j.strip() for j in text.split(",")]
+
+
+def _nonnegative(text: str) -> float:
+    value = float(text)
+    if not (value >= 0 and math.isfinite(value)):
+        raise ValueError(f"must be >= 0, got {text}")
+    return value
+
+
+COMMAND_OFFSET_LIMIT = 0.5  # [m/s, m/s, rad/s] the planner's command offsets stay within +- this
 
 
 @dataclass(frozen=True)
@@ -42,11 +52,15 @@ class MPPIConfig:
     ess_target: float = option(0.4, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
     ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
-    joints: str | Sequence[str] = option("all", parse=_joints, help="'all', 'legs' or comma-separated joint names")
+    joints: str | Sequence[str] = option("all", parse=_joints,
+                                         help="sampled joints: 'all', 'legs', 'none' or comma-separated names")
     # beyond the paper: each rollout runs the policy on its own state every 0.02 s, the knots are residuals on
     # its targets (rgb_warp.rollout_prior); plans start at the prior's steps
     prior_in_loop: bool = option(False, help="closed-loop prior rollouts: the policy runs inside every rollout "
                                              "and the sampled knots are residuals (use with a long --horizon)")
+    # prior in the loop: the knots also carry offsets on the command (vx, vy, wz) the policy is given
+    command_sigma: float = option(0.0, parse=_nonnegative,
+                                  help="prior in the loop: std of command-offset knots (vx, vy [m/s], wz [rad/s])")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
@@ -67,6 +81,11 @@ class MPPIConfig:
             raise ValueError(f"temperature_mode must be one of {TEMPERATURE_MODES}, got {self.temperature_mode!r}")
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if not (self.command_sigma >= 0 and math.isfinite(self.command_sigma)):
+            raise ValueError(f"command_sigma must be >= 0, got {self.command_sigma}")
+        if self.command_sigma > 0 and not self.prior_in_loop:
+            raise ValueError("command_sigma samples the command of the prior inside the rollouts: it needs "
+                             "prior_in_loop")
         if not 0.0 <= self.ess_target < 1.0:
             raise ValueError(f"ess_target must be a fraction of N in [0, 1), got {self.ess_target}")
 
@@ -79,6 +98,8 @@ class MPPIConfig:
     def joint_indices(self, joint_names: Sequence[str]) -> list[int]:
         if self.joints == "all":
             return list(range(len(joint_names)))
+        if self.joints == "none":
+            return []
         if self.joints == "legs":
             return [i for i, n in enumerate(joint_names) if any(w in n for w in LEG_JOINT_WORDS)]
         unknown = [j for j in self.joints if j not in joint_names]
@@ -126,7 +147,7 @@ class Plan:
     """A time-stamped plan on the host: refined knots over [t0, t0 + horizon] and the prior's target it refines."""
 
     t0: float
-    knots: torch.Tensor  # [H, J] refined
+    knots: torch.Tensor  # [H, D] refined: the joints' targets (prior in the loop: then 3 command offsets)
     knot_times: torch.Tensor  # [H] relative to t0
     kind: str
     prior_target: np.ndarray  # [J] the prior's target this plan (and its warm-start chain) refines
@@ -213,8 +234,12 @@ class KnotMPPI:
         sampled = torch.tensor(config.joint_indices(joint_names), dtype=torch.long)
         if not isinstance(config.sigma, (int, float)) and len(config.sigma) != len(sampled):
             raise ValueError(f"sigma has {len(config.sigma)} values for {len(sampled)} sampled joints")
-        sigma = torch.zeros(J, device=self.device)
+        # knot channels: the joints' targets; prior in the loop also offsets on the policy's command (vx, vy, wz)
+        self.num_joints = J
+        D = J + 3 if config.prior_in_loop else J
+        sigma = torch.zeros(D, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
+        sigma[J:] = config.command_sigma
         self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
         if sampler is None:
             sampler = GaussianKnotSampler(sigma, config.num_samples, self.generator,
@@ -223,8 +248,9 @@ class KnotMPPI:
         if update is None:
             update = MPPIUpdate(config.temperature, config.temperature_mode)
         self.update = update
-        self.lower = joint_range[:, 0].to(self.device, torch.float32)
-        self.upper = joint_range[:, 1].to(self.device, torch.float32)
+        offset_limit = torch.full((D - J,), COMMAND_OFFSET_LIMIT)
+        self.lower = torch.cat([joint_range[:, 0].float(), -offset_limit]).to(self.device)
+        self.upper = torch.cat([joint_range[:, 1].float(), offset_limit]).to(self.device)
         self.knot_times = spline.knot_times(config.horizon, config.num_knots, device=self.device)
         self.knot_times_host = self.knot_times.cpu()
         step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * backend.timestep
@@ -232,7 +258,7 @@ class KnotMPPI:
         H = config.num_knots
         # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command (| the
         # rollouts' prior context)]
-        self._sizes = (H * J, H * J, 3)
+        self._sizes = (H * D, H * D, 3)
         self.rollout_prior = rollout_prior
         if config.prior_in_loop != (rollout_prior is not None):
             raise ValueError("MPPIConfig.prior_in_loop needs a RolloutPrior (and a RolloutPrior needs prior_in_loop)")
@@ -249,7 +275,7 @@ class KnotMPPI:
         on_device = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
         self._start = torch.zeros(backend.model.nq, device=self.device)
         self._gains = tuple(on_device(g) for g in (gains.kp, gains.kd, gains.effort_limit))
-        self._shape = (H, J)
+        self._shape = (H, D)
         self.stats = PlannerStats()
         self._graph = None
         self._capture_wanted = capture_plan
@@ -273,7 +299,8 @@ class KnotMPPI:
 
     def plan(self, state: SimState, mean_knots: torch.Tensor, prior_knots: torch.Tensor | None = None,
              command=(0.0, 0.0, 0.0), prior_step: int = 0, prior_context: PriorContext | None = None) -> Plan:
-        """Refine ``mean_knots`` [H, J] from ``state``; ``prior_knots`` (default: the mean) are the prior's
+        """Refine ``mean_knots`` [H, D] from ``state`` (D: the joints; prior in the loop, 3 command offsets
+        after them); ``prior_knots`` (default: the mean) are the prior's
         un-refined knots, ``command`` the prior's (vx, vy, wz) (both for the cost context); ``prior_context``:
         the world's prior at ``state`` (prior-in-the-loop mode only; the plan must start at a policy step).
 
@@ -283,7 +310,8 @@ class KnotMPPI:
         prior_knots = mean_knots if prior_knots is None else prior_knots.detach().to("cpu", torch.float32)
         if mean_knots.shape != self._shape or prior_knots.shape != self._shape:
             raise ValueError(f"knots have shapes {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}; "
-                             f"the planner expects {self._shape} (knots x joints)")
+                             f"the planner expects {self._shape} (knots x channels: joints, prior in the loop "
+                             f"also 3 command offsets)")
         inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32)]
         if self.rollout_prior is not None:
             if prior_context is None:
@@ -316,8 +344,8 @@ class KnotMPPI:
         self.stats.all_diverged_events += int(all_diverged)
         self.stats.ess.append(ess)
         self.stats.sigma_scale.append(scale)
-        return Plan(state.time, mean, self.knot_times_host, self.config.interpolation, prior_knots[0].numpy(),
-                    prior_step, costs, ess, int(diverged), all_diverged)
+        return Plan(state.time, mean, self.knot_times_host, self.config.interpolation,
+                    prior_knots[0, : self.num_joints].numpy(), prior_step, costs, ess, int(diverged), all_diverged)
 
     def _to_host(self, packed: torch.Tensor) -> torch.Tensor:
         """Device->host copy that waits without spinning a CPU core on a GPU (a blocking-sync event): the
@@ -334,7 +362,7 @@ class KnotMPPI:
 
     def _context(self, prior_knots: torch.Tensor, command: torch.Tensor) -> CostContext:
         kp, kd, limit = self._gains
-        prior_targets = spline.interpolate(prior_knots[None], self.W)[0]
+        prior_targets = spline.interpolate(prior_knots[None], self.W)[0, :, : self.num_joints]
         return CostContext(self._start, command, prior_targets, kp, kd, limit)
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
@@ -353,10 +381,11 @@ class KnotMPPI:
             targets = spline.interpolate(self.clip(mean + eps), self.W)
             if self.rollout_prior is None:
                 rollout = run(targets)
-            else:  # the residuals on the prior's own targets, which the rollouts compute as they go
-                rollout = closed_loop_rollout(self.backend, targets - ctx.prior_targets, prior[0],
-                                              self.rollout_prior, context[0], self.policy_steps,
-                                              self._chunk_steps, self.clip)
+            else:  # residuals on the prior's own targets (which the rollouts compute as they go) and its command
+                J = self.num_joints
+                rollout = closed_loop_rollout(self.backend, targets[..., :J] - ctx.prior_targets, targets[..., J:],
+                                              prior[0, :J], self.rollout_prior, context[0], self.policy_steps,
+                                              self._chunk_steps, self.lower[:J], self.upper[:J])
             costs = self.cost(rollout, ctx)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)

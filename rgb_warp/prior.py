@@ -188,12 +188,14 @@ class PriorController:
         self.clock = GaitClock()
         self.last_action = torch.zeros(1, policy.num_joints, device=policy.device)
 
-    def targets(self, qpos: np.ndarray, qvel: np.ndarray, command) -> np.ndarray:
-        """Advance the clock one policy step and return q_target [J] for the current state."""
+    def targets(self, qpos: np.ndarray, qvel: np.ndarray, command, offset=None) -> np.ndarray:
+        """Advance the clock one policy step and return q_target [J] for the current state. ``offset``: added to
+        the command the policy sees (a planner's refinement), not to the one that drives the gait clock."""
         phase = self.clock.update(command)
+        seen = np.asarray(command, dtype=float) if offset is None else np.asarray(command, dtype=float) + offset
         as_row = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.policy.device)[None]
         obs = build_observation(
-            as_row(qpos), as_row(qvel), self.last_action, as_row(command), as_row(phase), self.q_default
+            as_row(qpos), as_row(qvel), self.last_action, as_row(seen), as_row(phase), self.q_default
         )
         self.last_action = self.policy(obs)
         return action_to_target(self.last_action, self.q_default)[0].cpu().numpy()

@@ -82,10 +82,12 @@ class RolloutPrior:
         return action_to_target(action, self.q_default)
 
 
-def closed_loop_rollout(backend, residual: torch.Tensor, first_target: torch.Tensor, prior: RolloutPrior,
-                        context: torch.Tensor, num_policy_steps: int, steps_per_chunk: int,
-                        clip: Callable[[torch.Tensor], torch.Tensor]):
-    """Roll out targets = policy target (the world's for the first period) + residual [N, T, J], chunk by chunk."""
+def closed_loop_rollout(backend, residual: torch.Tensor, command_offsets: torch.Tensor, first_target: torch.Tensor,
+                        prior: RolloutPrior, context: torch.Tensor, num_policy_steps: int, steps_per_chunk: int,
+                        lower: torch.Tensor, upper: torch.Tensor):
+    """Roll out targets = policy target + residual [N, T, J] (within [lower, upper]), chunk by chunk. The first
+    period's policy target is the world's; at each later policy step the policy gets the context's command plus
+    that rollout's offset at that time (command_offsets [N, T, 3])."""
     last_action, phases, commands = prior.split_context(context, num_policy_steps)
     prior.begin(last_action)
     N, T, _ = residual.shape
@@ -93,9 +95,9 @@ def closed_loop_rollout(backend, residual: torch.Tensor, first_target: torch.Ten
     qpos = qvel = None
     for c, start in enumerate(range(0, T, steps_per_chunk)):
         if c > 0:
-            base = prior.targets(qpos, qvel, commands[c - 1], phases[c - 1])
+            base = prior.targets(qpos, qvel, commands[c - 1] + command_offsets[:, start], phases[c - 1])
         stop = min(start + steps_per_chunk, T)
-        qpos, qvel = backend.run_chunk(start, clip(base[:, None] + residual[:, start:stop]))
+        qpos, qvel = backend.run_chunk(start, torch.clamp(base[:, None] + residual[:, start:stop], lower, upper))
     return backend.loaded_rollout()
 
 

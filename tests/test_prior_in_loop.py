@@ -35,9 +35,15 @@ def _nominal_rollout(setup, planner, rl, data, target):
     planner.backend.load_state(SimState.from_data(data))
     context = torch.as_tensor(rl.rollout_context(data.time, planner.policy_steps).flat(), dtype=torch.float32)
     residual = torch.zeros(planner.config.num_samples, planner.horizon_steps, 29, device=planner.device)
-    return closed_loop_rollout(planner.backend, residual, torch.as_tensor(target, dtype=torch.float32,
-                               device=planner.device), planner.rollout_prior, context.to(planner.device),
-                               planner.policy_steps, chunk_steps(planner.backend.timestep), planner.clip)
+    return _run(planner, residual, target, context)
+
+
+def _run(planner, residual, target, context, offsets=None):
+    offsets = torch.zeros(*residual.shape[:2], 3) if offsets is None else offsets
+    J = planner.num_joints
+    return closed_loop_rollout(planner.backend, residual, offsets, torch.as_tensor(target, dtype=torch.float32),
+                               planner.rollout_prior, context, planner.policy_steps,
+                               chunk_steps(planner.backend.timestep), planner.lower[:J], planner.upper[:J])
 
 
 def test_nominal_closed_loop_rollout_is_the_world_under_the_prior(setup):
@@ -69,14 +75,20 @@ def test_residual_changes_the_prior_targets_it_is_added_to(setup):
     residual = torch.zeros(CL.num_samples, planner.horizon_steps, 29)
     residual[1] = 0.05
     context = torch.as_tensor(rl.rollout_context(data.time, planner.policy_steps).flat(), dtype=torch.float32)
-    pushed = closed_loop_rollout(planner.backend, residual, torch.as_tensor(target, dtype=torch.float32),
-                                 planner.rollout_prior, context, planner.policy_steps, 10, planner.clip)
+    pushed = _run(planner, residual, target, context)
     chunk = chunk_steps(planner.backend.timestep)
     first = slice(0, chunk)
-    torch.testing.assert_close(pushed.targets[1, first], planner.clip(nominal_targets[1, first] + 0.05))
+    lower, upper = planner.lower[:29], planner.upper[:29]
+    torch.testing.assert_close(pushed.targets[1, first], torch.clamp(nominal_targets[1, first] + 0.05, lower, upper))
     later = pushed.targets[1, chunk:] - nominal_targets[1, chunk:]
     assert not torch.allclose(later, torch.full_like(later, 0.05), atol=1e-3)  # the policy saw the new state
     torch.testing.assert_close(pushed.targets[0], nominal_targets[0])
+    offsets = torch.zeros(CL.num_samples, planner.horizon_steps, 3)
+    offsets[2, :, 1] = 0.3  # vy: the policy steers sideways, the joints follow without a residual
+    steered = _run(planner, torch.zeros_like(residual), target, context, offsets)
+    torch.testing.assert_close(steered.targets[2, first], nominal_targets[2, first])
+    assert (steered.targets[2, chunk:] - nominal_targets[2, chunk:]).abs().max() > 1e-3
+    torch.testing.assert_close(steered.targets[0], nominal_targets[0])
     planner.backend.close()
 
 
@@ -118,8 +130,12 @@ def test_bad_configurations_are_refused(setup):
         chunk_steps(0.003)
     planner = make_planner(setup, WALK, CL, "mujoco")
     state = SimState.from_data(perturbed_start(setup.world, 0, 0.0))
-    knots = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(2, 29)
+    knots = torch.zeros(2, 32)
     with pytest.raises(ValueError, match="prior context"):
         planner.plan(state, knots)
+    with pytest.raises(ValueError, match="knots x channels"):
+        planner.plan(state, torch.zeros(2, 29))
+    with pytest.raises(ValueError, match="needs prior_in_loop"):
+        MPPIConfig(command_sigma=0.1)
     assert policy_steps(0.02) == 1 and policy_steps(0.1) == 5 and policy_steps(0.11) == 6
     planner.backend.close()

@@ -163,9 +163,11 @@ def _closed_loop(backend, policy, info, state, residual):
     prior = RolloutPrior(policy, info.q_default, residual.shape[0], backend.device)
     context = torch.tensor([0.0] * 29 + [0.5, -2.6] + [1.0, 0.0, 0.0], device=backend.device)
     first = torch.tensor(info.q_default, dtype=torch.float32, device=backend.device)
-    clip = lambda x: x
+    offsets = torch.zeros(*residual.shape[:2], 3, device=backend.device)
+    offsets[:, :, 2] = 0.2  # a turn command
     backend.load_state(state)
-    return closed_loop_rollout(backend, residual.to(backend.device), first, prior, context, 2, 10, clip)
+    inf = torch.full((29,), torch.inf, device=backend.device)
+    return closed_loop_rollout(backend, residual.to(backend.device), offsets, first, prior, context, 2, 10, -inf, inf)
 
 
 @pytest.mark.slow
@@ -191,8 +193,8 @@ def test_graphed_closed_loop_plan_matches_eager_plan(model, policy, info, start_
     the eager plan's knots for the same noise."""
     state = start_states["walking_600"]
     config = MPPIConfig(num_samples=64, horizon=0.06, prior_in_loop=True)
-    mean = torch.tensor(info.q_default, dtype=torch.float32).expand(2, 29)
-    noise = (0.2 * torch.randn(64, 2, 29, generator=torch.Generator().manual_seed(3))).cuda()
+    mean = torch.cat([torch.tensor(info.q_default, dtype=torch.float32), torch.zeros(3)]).expand(2, 32)
+    noise = (0.2 * torch.randn(64, 2, 32, generator=torch.Generator().manual_seed(3))).cuda()
     context = PriorContext(np.zeros(29), np.array([[0.5, -2.6], [0.6, -2.5]]), np.array([[1.0, 0, 0]] * 2))
     knots = {}
     for capture in (True, False):

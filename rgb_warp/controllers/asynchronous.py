@@ -51,7 +51,7 @@ class AsyncRGB(RGBController):
     def _prime(self, state: SimState) -> None:
         """One discarded plan per planner before the world starts: CUDA-graph capture (and compilation) must
         not eat into the real-time episode, and two threads must not capture at once."""
-        knots = torch.as_tensor(self.prior.q_des, dtype=torch.float32).expand(self.planner.config.num_knots, -1)
+        knots = self.nominal_knots(self.prior.q_des)
         context = self.snapshot_context(state.time)
         for planner in self.planners:
             planner.plan(state, knots, knots, self.prior.current_command, prior_context=context)
@@ -102,6 +102,7 @@ class AsyncRGB(RGBController):
     def act(self, data: mujoco.MjData) -> np.ndarray:
         if self._error is not None:
             raise RuntimeError("the asynchronous planner thread failed") from self._error
+        self.set_command_offset(self._latest, data.time)
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl

@@ -31,7 +31,7 @@ class RGBStats:
 @dataclass(frozen=True)
 class AppliedPlan:
     plan: Plan
-    table: np.ndarray  # [steps, J] the refined targets at the plan's start + k physics steps
+    table: np.ndarray  # [steps, D] the refined knot channels at the plan's start + k physics steps
 
 
 class RGBController:
@@ -98,13 +98,20 @@ class RGBController:
             return prior_knots
         return previous.shifted_knots(t)
 
+    def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
+        """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
+        row = torch.as_tensor(prior_target, dtype=torch.float32)
+        if self.prior_in_loop:
+            row = torch.cat([row, torch.zeros(3)])
+        return row.expand(self.planner.config.num_knots, -1)
+
     def snapshot_context(self, t: float):
         """The prior's context for a plan from the world's state now (prior in the loop), else None."""
         return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
                   command: np.ndarray, context=None) -> AppliedPlan:
-        prior_knots = torch.as_tensor(prior_target, dtype=torch.float32).expand(planner.config.num_knots, -1)
+        prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
         mean = self.mean_knots(state.time, prior_knots, generation)
         plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context)
@@ -121,7 +128,16 @@ class RGBController:
         if step >= len(applied.table):
             self.stats.stale_steps += 1
             return q_rl
-        return applied.table[step] + (q_rl - applied.plan.prior_target)
+        J = len(q_rl)
+        return applied.table[step, :J] + (q_rl - applied.plan.prior_target)
+
+    def set_command_offset(self, applied: AppliedPlan | None, t: float) -> None:
+        """Prior in the loop: the world's prior gets the plan's command offset at t (none from a stale plan)."""
+        if not self.prior_in_loop:
+            return
+        step = None if applied is None else int(round((t - applied.plan.t0) / self.physics_dt))
+        fresh = step is not None and step < len(applied.table)
+        self.prior.command_offset = applied.table[step, -3:] if fresh else np.zeros(3)
 
     def close(self) -> None:
         """Release the planners' backends (thread pools, device buffers)."""

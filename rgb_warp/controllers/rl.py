@@ -25,6 +25,7 @@ class RLController:
         self.prior = PriorController(self.policy, self.q_default)
         self.step_count = 0
         self.stepped = False
+        self.command_offset = np.zeros(3)  # added to the command the policy sees (a planner sets it)
         self.generation = 0  # how many targets the policy has produced: which prior target q_des is
         self.q_des = np.array(self.q_default, dtype=float)
         self.current_command = np.asarray(self.command.first(), dtype=float)
@@ -33,7 +34,7 @@ class RLController:
         self.stepped = self.step_count % self.decimation == 0  # a new target this step
         if self.stepped:
             self.current_command = self.command(data.time)
-            self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command)
+            self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command, self.command_offset)
             self.generation += 1
         self.step_count += 1
         return self.q_des

@@ -28,6 +28,7 @@ class SyncRGB(RGBController):
         self.next_plan_time = float(data.time)
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
+        self.set_command_offset(self._latest, data.time)
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
