@@ -67,8 +67,11 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     plan = functools.partial(planner.plan, prior_context=context)
     state = walking_state(setup)
     planner.reset(state.qpos)
-    mean = torch.tensor(setup.info.q_default, dtype=torch.float32).expand(config.num_knots, -1)
-    targets = noisy_targets(planner, mean)
+    mean = torch.tensor(setup.info.q_default, dtype=torch.float32)
+    if config.prior_in_loop:  # and no command offset
+        mean = torch.cat([mean, torch.zeros(3)])
+    mean = mean.expand(config.num_knots, -1)
+    targets = noisy_targets(planner, mean)[..., : planner.num_joints].contiguous()
     device = backend.device
     for _ in range(warmup):
         plan(state, mean)

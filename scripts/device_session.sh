@@ -20,6 +20,9 @@ if [ -f .device_assets/warp_cuda_cache.tar.xz ]; then
   mkdir -p "$cache" && tar -xJf .device_assets/warp_cuda_cache.tar.xz -C "$cache" && echo "kernel cache unpacked into $cache"
 fi
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee $OUT/gpu.txt
+# the prior-in-the-loop variants measured (CPU: docs/measurements/2026-12-15b/)
+CL_COMMAND=${CL_COMMAND:-"--prior-in-loop --horizon 0.4 --knots 3 --joints none --command-sigma 0.3 --ess-target 0 --temperature-mode spread --temperature 0.5"}
+CL_RESIDUAL=${CL_RESIDUAL:-"--prior-in-loop --horizon 0.2 --knots 3 --ess-target 0 --temperature-mode spread --temperature 0.5"}
 cd /tmp
 for step in "$@"; do
   echo "=== $step ($(date +%T))"
@@ -45,6 +48,8 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     cl_profile) timeout 300 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --samples 128 1024 4096 --horizons 0.02 --plans 50 --warmup 3 --json $OUT/paper_mode.json > $OUT/cl_profile.log 2>&1
       timeout 400 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --samples 128 1024 4096 --horizons 0.1 0.2 0.4 --knots 3 --prior-in-loop --plans 30 --warmup 3 --json $OUT/prior_in_loop.json >> $OUT/cl_profile.log 2>&1; grep -E "^\| warp|Error|WARN" $OUT/cl_profile.log ;;
     cl_async) timeout 200 python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --experiment straight_walk --prior-in-loop --horizon ${CL_HORIZON:-0.2} --knots 3 ${CL_ARGS} --out $OUT/cl_async > $OUT/cl_async.log 2>&1; grep -E "==|RMSE|rate|latency|fell|graph|stale|WARN|Error" $OUT/cl_async.log ;;
+    cl_quality) for v in "paper:" "cl_command:$CL_COMMAND" "cl_residual:$CL_RESIDUAL"; do name=${v%%:*}; timeout 300 python $REPO/scripts/run_warp.py --no-progress --no-plots --mode sync --backend warp -N ${CL_N:-1024} --seed 0 1 2 ${v#*:} --out $OUT/q_$name > $OUT/q_$name.log 2>&1; echo "-- $v"; grep -E "lateral RMSE|heading RMSE|vx RMSE \[|mean vx|height RMSE|fell|latency median" $OUT/q_$name.log; done ;;
+    cl_robust) for v in "paper:-N 128" "cl_command:-N ${CL_N:-1024} $CL_COMMAND"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-240} python $REPO/scripts/evaluate.py --suite robust --backend warp --workers ${WORKERS:-6} ${v#*:} --out $OUT/robust_$name > $OUT/robust_$name.log 2>&1; echo "-- $v"; tail -16 $OUT/robust_$name.log; done ;;
     *) echo "unknown step $step" ;;
   esac
 done
