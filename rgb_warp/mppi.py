@@ -13,6 +13,7 @@ from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.costs import CostContext
 from rgb_warp.options import option, positive
+from rgb_warp.prior import POLICY_DT
 from rgb_warp.rollout_prior import PriorContext, RolloutPrior, chunk_steps, closed_loop_rollout, policy_steps
 from rgb_warp.sampling import GaussianKnotSampler
 
@@ -83,6 +84,9 @@ class MPPIConfig:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
         if not (self.command_sigma >= 0 and math.isfinite(self.command_sigma)):
             raise ValueError(f"command_sigma must be >= 0, got {self.command_sigma}")
+        if self.prior_in_loop and self.horizon < 2 * POLICY_DT - 1e-9:
+            raise ValueError(f"prior_in_loop needs a horizon of at least two policy periods ({2 * POLICY_DT} s) for "
+                             f"the policy to run inside the rollouts; got {self.horizon} s")
         if self.command_sigma > 0 and not self.prior_in_loop:
             raise ValueError("command_sigma samples the command of the prior inside the rollouts: it needs "
                              "prior_in_loop")
