@@ -107,6 +107,11 @@ TASKS = {
         tracking=("height_rmse",), plot="height",
     ),
     "slow_walk": Task("slow_walk", 6.0, (0.5, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING),
+    # the straight walk that also asks for the commanded speed (the priors walk ~0.7 m/s at 1 m/s), with a fall
+    # penalty at the horizon's end: for long horizons (the prior in the loop)
+    "fast_walk": Task("fast_walk", 11.265, (1.0, 0.0, 0.0),
+                      {**WALK_COSTS, "velocity_tracking": 10.0, "fall": {"weight": 100.0, "terminal": True}},
+                      tracking=("lateral_rmse", "vx_rmse")),
     "stand": Task("stand", 6.0, (0.0, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING),
     "lane_change": lane_change(0.3).with_(name="lane_change"),
     "turn": turn().with_(name="turn"),

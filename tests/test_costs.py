@@ -118,3 +118,15 @@ def test_running_cost_is_per_paper_step_at_any_rollout_dt():
         totals[dt] = float(cost(r, _ctx(T=T))[0])
     # right Riemann sums of 25 y(t)^2 per 0.002 s: 0.154 and 0.176 (without the step weight dt 0.004 gave 0.088)
     assert totals[0.002] == pytest.approx(0.154, rel=1e-4) and totals[0.004] == pytest.approx(0.176, rel=1e-4)
+
+
+def test_fall_penalty_sees_low_or_tilted_pelvis():
+    r = _rollout(N=3, T=3)
+    r.qpos[..., 2] = 0.75
+    r.qpos[1, 2, 2] = 0.4  # sunk at the last step
+    tilt = 0.8  # rad about x, beyond the default 0.6
+    r.qpos[2, 1:, 3:7] = torch.tensor([math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0])
+    per_step = COST_TERMS["fall"](r, _ctx())
+    torch.testing.assert_close(per_step, torch.tensor([[0.0, 0, 0], [0, 0, 1], [0, 1, 1]]))
+    S = get_task("fast_walk").cost()(r, _ctx(command=(1.0, 0.0, 0.0)))  # terminal: the last state only
+    assert S[1] - S[0] == pytest.approx(100.0, rel=1e-4) and S[2] - S[0] == pytest.approx(100.0, rel=1e-4)
