@@ -101,7 +101,7 @@ def velocity_tracking(rollout: Rollout, ctx: CostContext, command=None) -> torch
 def fall(rollout: Rollout, ctx: CostContext, min_height=0.55, max_tilt=0.6) -> torch.Tensor:
     """1 where the pelvis is below ``min_height`` [m] or tilted more than ``max_tilt`` [rad] from upright, else 0:
     a penalty a long horizon can see coming (running, or terminal on the horizon's last state)."""
-    qw, qx, qy = rollout.qpos[..., 3], rollout.qpos[..., 4], rollout.qpos[..., 5]
+    qx, qy = rollout.qpos[..., 4], rollout.qpos[..., 5]
     up = 1 - 2 * (qx * qx + qy * qy)  # the pelvis z axis' world z component: cos(tilt)
     return ((rollout.qpos[..., 2] < min_height) | (up < math.cos(max_tilt))).to(rollout.qpos.dtype)
 
