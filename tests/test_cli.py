@@ -47,6 +47,9 @@ def test_compare_rgb_short(tmp_path, capsys):
     (["--cost-param", "lateral_position.y_des=2:0.3,1:0"], "strictly increasing"),
     (["--task", "squat", "--cost-param", "heading.yaw_des=0.1"], "has no cost term"),
     (["--command", "1,0"], "vx,vy,wz"),
+    (["--prior-in-loop"], "at least two policy periods"),
+    (["--command-sigma", "0.3"], "needs prior_in_loop"),
+    (["--prior-in-loop", "--horizon", "0.1", "--planner-dt", "0.003"], "divides the policy period"),
 ])
 def test_invalid_options_refused_before_running(args, message):
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), *args],

@@ -12,6 +12,7 @@ from rgb_warp.factory import make_controller, make_planner
 from rgb_warp.loop import perturbed_start, run_episode
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.rollout_prior import RolloutPrior, chunk_steps, closed_loop_rollout, policy_steps
+from rgb_warp.suite import run_suite, smoke
 from rgb_warp.tasks import get_task
 
 WALK = get_task("straight_walk")
@@ -112,6 +113,13 @@ def test_prior_in_the_loop_walks_and_tracks(setup):
     ctrl.close()
     assert not traj.fell and ctrl.planner.stats.plans == 100
     assert ctrl.planner.stats.diverged_rollouts == 0
+
+
+def test_suite_smallest_case_with_the_prior_in_the_loop():
+    config = MPPIConfig(num_samples=4, horizon=0.1, prior_in_loop=True, joints="none", command_sigma=0.3)
+    runs = run_suite(smoke(), config)
+    rgb = next(r for r in runs if r["controller"] == "rgb")
+    assert not rgb["fell"] and 0 < rgb["plans"] <= rgb["duration"] / 0.02 + 1  # at the prior's steps
 
 
 def test_bad_configurations_are_refused(setup):
