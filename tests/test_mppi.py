@@ -176,7 +176,7 @@ def test_cost_context_carries_prior_targets_and_command():
 
 
 def test_wrong_knot_shape_is_refused():
-    with pytest.raises(ValueError, match="knots x joints"):
+    with pytest.raises(ValueError, match="knots x channels"):
         _planner().plan(STATE, torch.zeros(3, 3))
 
 

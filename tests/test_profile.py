@@ -24,7 +24,12 @@ def test_profile_quick_writes_rows(tmp_path, capsys):
     assert {r["backend"] for r in rows} == {"mujoco", "warp"}
     for r in rows:
         assert r["plan"]["n"] == 5 and r["plan"]["median_ms"] > 0 and r["physics"]["median_ms"] > 0
-    assert "| warp | 16 |" in capsys.readouterr().out
+    assert "| warp | False | 0.02 | 16 |" in capsys.readouterr().out
+    assert _script().main(["--quick", "--backends", "mujoco", "--prior-in-loop", "--horizons", "0.06",
+                           "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert all(r["prior_in_loop"] and r["horizon_steps"] == 30 for r in rows)
+    assert "| mujoco | True | 0.06 | 16 |" in capsys.readouterr().out
 
 
 @pytest.mark.slow
