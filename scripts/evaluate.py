@@ -3,6 +3,7 @@
 
     python scripts/evaluate.py --suite robust              # CPU default grid, 5 seeds
     python scripts/evaluate.py --suite full --workers 8    # the full grid
+    python scripts/evaluate.py --suite full --backend warp --ray   # on Ray: one episode per GPU at a time
 Writes <out>/suite.json (every episode and the per-cell verdicts), suite.md (the table) and suite.png (heat map).
 """
 from __future__ import annotations
@@ -29,6 +30,11 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
+    cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
+    cluster.add_argument("--ray", action="store_true", help="run the episodes on Ray (local unless --ray-address)")
+    cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
+    cluster.add_argument("--gpus-per-episode", type=float, default=None,
+                         help="GPU share of an episode (default: 1 with --backend warp, else 0)")
     add_arguments(p.add_argument_group("planner"), MPPIConfig, "planner.")
     args = p.parse_args(argv)
     try:
@@ -54,7 +60,13 @@ def main(argv=None) -> int:
               f"fell {r['fell']}, lateral {r['lateral_rmse']:.3f} m ({r['wall_time_s']:.0f} s)", flush=True)
 
     try:
-        runs = run_suite(cases, planner, args.backend, args.workers, progress)
+        if args.ray:
+            from rgb_warp.cluster import run_suite_ray
+
+            gpus = args.gpus_per_episode if args.gpus_per_episode is not None else float(args.backend == "warp")
+            runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress)
+        else:
+            runs = run_suite(cases, planner, args.backend, args.workers, progress)
     finally:
         partial.close()
     rows = verdicts(cases, runs)

@@ -1,0 +1,37 @@
+"""The suite on Ray (local mode on this machine's CPU): same episodes and results as the in-process runner."""
+import pytest
+
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.suite import run_suite, smoke
+
+ray = pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_suite_on_local_ray_equals_in_process(local_ray):
+    from rgb_warp.cluster import run_suite_ray
+
+    config = MPPIConfig(num_samples=4)
+    seen = []
+    on_ray = run_suite_ray(smoke(), config, progress=lambda done, total, r: seen.append((done, total)))
+    here = run_suite(smoke(), config)
+    assert [(r["controller"], r["seed"]) for r in on_ray] == [(r["controller"], r["seed"]) for r in here]
+    for a, b in zip(on_ray, here):  # sync episodes are deterministic: the same numbers in another process
+        assert a["lateral_rmse"] == pytest.approx(b["lateral_rmse"], abs=1e-9) and a["fell"] == b["fell"]
+    assert seen[-1] == (2, 2)
+
+
+def test_warp_episodes_need_a_gpu_share(local_ray):
+    from rgb_warp.cluster import run_suite_ray
+
+    with pytest.raises(ValueError, match="GPU share"):
+        run_suite_ray(smoke(), MPPIConfig(num_samples=4), backend="warp")
+    with pytest.raises(RuntimeError, match="has 0"):
+        run_suite_ray(smoke(), MPPIConfig(num_samples=4), gpus_per_episode=1.0)
