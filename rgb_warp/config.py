@@ -15,7 +15,7 @@ import torch
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.disturbances import Push
 from rgb_warp.mppi import MPPIConfig
-from rgb_warp.options import option, positive
+from rgb_warp.options import nonnegative, option, positive
 from rgb_warp.robot import FAST_TIMESTEP, INTEGRATORS, JACOBIANS, PlannerModelOptions
 from rgb_warp.schedules import PiecewiseLinear
 from rgb_warp.tasks import PAPER_TASKS, TASKS, Task, get_task
@@ -28,13 +28,6 @@ CONTROLLERS = ("rl", "rgb", "both")
 
 def _threads(text: str):
     return text if text == "auto" else positive(int)(text)
-
-
-def _nonnegative(text: str) -> float:
-    value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def _command(text: str) -> tuple[float, float, float]:
@@ -108,7 +101,7 @@ class TaskConfig:
                                 help="override a cost parameter: 'term.param=value', value a number or a "
                                      "reference 't0:v0,t1:v1,...' (e.g. lateral_position.y_des=0:0,2:0.3)")
     duration: float | None = option(None, parse=positive(float), help="override the task's duration [s]")
-    joint_noise: float = option(0.02, parse=_nonnegative, help="start joint perturbation, +-rad (0: none)")
+    joint_noise: float = option(0.02, parse=nonnegative, help="start joint perturbation, +-rad (0: none)")
 
     def __post_init__(self):
         if not (self.joint_noise >= 0 and math.isfinite(self.joint_noise)):

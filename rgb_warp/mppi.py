@@ -12,7 +12,7 @@ import torch
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.costs import CostContext
-from rgb_warp.options import option, positive
+from rgb_warp.options import nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
 from rgb_warp.rollout_prior import PriorContext, RolloutPrior, chunk_steps, closed_loop_rollout, policy_steps
 from rgb_warp.sampling import GaussianKnotSampler
@@ -23,13 +23,6 @@ TEMPERATURE_MODES = ("absolute", "spread")
 
 def _joints(text: str):
     return text if text in ("all", "legs", "none") else [j.strip() for j in text.split(",")]
-
-
-def _nonnegative(text: str) -> float:
-    value = float(text)
-    if not (value >= 0 and math.isfinite(value)):
-        raise ValueError(f"must be >= 0, got {text}")
-    return value
 
 
 COMMAND_OFFSET_LIMIT = 0.5  # [m/s, m/s, rad/s] the planner's command offsets stay within +- this
@@ -60,7 +53,7 @@ class MPPIConfig:
     prior_in_loop: bool = option(False, help="closed-loop prior rollouts: the policy runs inside every rollout "
                                              "and the sampled knots are residuals (use with a long --horizon)")
     # prior in the loop: the knots also carry offsets on the command (vx, vy, wz) the policy is given
-    command_sigma: float = option(0.0, parse=_nonnegative,
+    command_sigma: float = option(0.0, parse=nonnegative,
                                   help="prior in the loop: std of command-offset knots (vx, vy [m/s], wz [rad/s])")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
@@ -87,6 +80,8 @@ class MPPIConfig:
         if self.prior_in_loop and self.horizon < 2 * POLICY_DT - 1e-9:
             raise ValueError(f"prior_in_loop needs a horizon of at least two policy periods ({2 * POLICY_DT} s) for "
                              f"the policy to run inside the rollouts; got {self.horizon} s")
+        if self.joints == "none" and self.command_sigma == 0:
+            raise ValueError("nothing to sample: joints 'none' and command_sigma 0")
         if self.command_sigma > 0 and not self.prior_in_loop:
             raise ValueError("command_sigma samples the command of the prior inside the rollouts: it needs "
                              "prior_in_loop")

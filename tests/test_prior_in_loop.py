@@ -145,6 +145,8 @@ def test_bad_configurations_are_refused(setup):
         planner.plan(state, torch.zeros(2, 29))
     with pytest.raises(ValueError, match="at least two policy periods"):
         MPPIConfig(prior_in_loop=True)
+    with pytest.raises(ValueError, match="nothing to sample"):
+        MPPIConfig(prior_in_loop=True, horizon=0.1, joints="none")
     with pytest.raises(ValueError, match="needs prior_in_loop"):
         MPPIConfig(command_sigma=0.1)
     assert policy_steps(0.02) == 1 and policy_steps(0.1) == 5 and policy_steps(0.11) == 6
