@@ -108,8 +108,10 @@ def fall(rollout: Rollout, ctx: CostContext, min_height=0.55, max_tilt=0.6) -> t
 
 @register("prior_distance")
 def prior_distance(rollout: Rollout, ctx: CostContext) -> torch.Tensor:
-    """||u - u_prior||^2 over the joints: keeps samples near the RL prior's targets."""
-    return ((rollout.targets - ctx.prior_targets) ** 2).sum(-1)
+    """||u - u_prior||^2 over the joints: keeps samples near the RL prior's targets (prior in the loop: each
+    rollout's own policy targets, so this is the residual's size)."""
+    prior = ctx.prior_targets if rollout.prior_targets is None else rollout.prior_targets
+    return ((rollout.targets - prior) ** 2).sum(-1)
 
 
 @register("torque_limit")

@@ -93,12 +93,16 @@ def closed_loop_rollout(backend, residual: torch.Tensor, command_offsets: torch.
     N, T, _ = residual.shape
     base = first_target.expand(N, -1)
     qpos = qvel = None
+    bases = []
     for c, start in enumerate(range(0, T, steps_per_chunk)):
         if c > 0:
             base = prior.targets(qpos, qvel, commands[c - 1] + command_offsets[:, start], phases[c - 1])
         stop = min(start + steps_per_chunk, T)
+        bases.append(base[:, None].expand(-1, stop - start, -1))
         qpos, qvel = backend.run_chunk(start, torch.clamp(base[:, None] + residual[:, start:stop], lower, upper))
-    return backend.loaded_rollout()
+    rollout = backend.loaded_rollout()
+    rollout.prior_targets = torch.cat(bases, dim=1)
+    return rollout
 
 
 def prior_context(clock, command_at: Callable[[float], np.ndarray], last_action: np.ndarray, t0: float,

@@ -8,6 +8,7 @@ from rgb_warp.backends.base import RolloutBackend, SimState
 from rgb_warp.backends.mujoco import MujocoBackend
 from rgb_warp.config import LoopConfig
 from rgb_warp.controllers import RLController
+from rgb_warp.costs import COST_TERMS
 from rgb_warp.factory import make_controller, make_planner
 from rgb_warp.loop import perturbed_start, run_episode
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
@@ -84,6 +85,9 @@ def test_residual_changes_the_prior_targets_it_is_added_to(setup):
     later = pushed.targets[1, chunk:] - nominal_targets[1, chunk:]
     assert not torch.allclose(later, torch.full_like(later, 0.05), atol=1e-3)  # the policy saw the new state
     torch.testing.assert_close(pushed.targets[0], nominal_targets[0])
+    torch.testing.assert_close(pushed.targets, torch.clamp(pushed.prior_targets + residual, lower, upper))
+    distance = COST_TERMS["prior_distance"](pushed, None)  # the residual's size, not the distance to q_rl(t0)
+    assert distance[0].abs().max() == 0 and distance[1].min() > 0
     offsets = torch.zeros(CL.num_samples, planner.horizon_steps, 3)
     offsets[2, :, 1] = 0.3  # vy: the policy steers sideways, the joints follow without a residual
     steered = _run(planner, torch.zeros_like(residual), target, context, offsets)

@@ -45,6 +45,7 @@ class Rollout:
     qvel0: torch.Tensor  # [nv]
     overflow: torch.Tensor | None = None  # [N] bool: a contact/constraint buffer overflowed in that world
     dt: float = 0.002  # the rollout's physics step [s]
+    prior_targets: torch.Tensor | None = None  # [N, T, J] prior in the loop: each rollout's own policy targets
 
     def diverged(self, max_speed: float = 1e3) -> torch.Tensor:
         """[N] bool: non-finite or blown-up rollouts (or overflowed buffers)."""
