@@ -50,6 +50,8 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     cl_async) timeout 90 python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --experiment straight_walk -N ${CL_N:-1024} $CL_COMMAND --out $OUT/cl_async > $OUT/cl_async.log 2>&1; grep -E "==|RMSE|rate|latency|fell|graph|stale|WARN|Error" $OUT/cl_async.log ;;
     cl_quality) for v in "cl_command:--task straight_walk $CL_COMMAND" "cl_residual:$CL_RESIDUAL" "cl_fast:--task fast_walk $CL_RESIDUAL --command-sigma 0.3 --horizon 0.4"; do name=${v%%:*}; timeout ${Q_TIMEOUT:-150} python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --mode sync --backend warp -N ${CL_N:-1024} --seed 0 1 2 ${v#*:} --out $OUT/q_$name > $OUT/q_$name.log 2>&1; echo "-- $v"; grep -E "lateral RMSE|heading RMSE|vx RMSE \[|mean vx|height RMSE|fell|latency median" $OUT/q_$name.log; done ;;
     cl_robust) for v in "paper:-N 128" "cl_command:-N ${CL_N:-1024} $CL_COMMAND"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-240} python $REPO/scripts/evaluate.py --suite robust --backend warp --workers ${WORKERS:-6} ${v#*:} --out $OUT/robust_$name > $OUT/robust_$name.log 2>&1; echo "-- $v"; tail -16 $OUT/robust_$name.log; done ;;
+    cl_min) timeout 120 python -m pytest -q -x -p no:cacheprovider -k "graphed_closed_loop or closed_loop_rollouts and cuda" $REPO/tests/test_warp_parity.py > $OUT/cl_min.log 2>&1; tail -2 $OUT/cl_min.log
+      timeout 150 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --samples 128 1024 --horizons 0.3 --knots 3 --prior-in-loop --plans 20 --warmup 2 --json $OUT/prior_in_loop_h03.json >> $OUT/cl_min.log 2>&1; grep -E "^\| warp|Error" $OUT/cl_min.log ;;
     *) echo "unknown step $step" ;;
   esac
 done
