@@ -22,6 +22,14 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     return (c[n] - c[lo]) / (n - lo)
 
 
+def lateral_split(error: np.ndarray, window: int) -> dict:
+    """The lateral error as the gait's sway (the error minus its centred 1 s average) and the slow drift (that
+    average), RMSE of each over the episode's interior (half a window in from each end; NaN if too short)."""
+    average = np.convolve(error, np.ones(window) / window, mode="same")
+    inner = slice(window // 2, len(error) - window // 2)
+    return {"lateral_sway_rmse": _rmse((error - average)[inner]), "lateral_drift_rmse": _rmse(average[inner])}
+
+
 def heading_frame_velocity(traj: Trajectory) -> np.ndarray:
     """Base linear velocity [S, 2] in the yaw-aligned frame (forward, lateral), which the command refers to."""
     yaw = yaw_of(traj.base_quat)
@@ -61,6 +69,7 @@ def episode_metrics(traj: Trajectory, task: Task) -> dict:
         "final_y": float(traj.base_pos[-1, 1]),
         "final_yaw_deg": float(np.degrees(yaw[-1])),
         "lateral_rmse": _rmse(y - refs["y"]),
+        **lateral_split(y - refs["y"], window),
         "vx_rmse": _rmse(vel[:, 0] - vx_cmd),
         "vy_rmse": _rmse(vel[:, 1] - vy_cmd),
         "vx_rmse_1s": _rmse(moving_average(vel[:, 0], window) - vx_cmd),

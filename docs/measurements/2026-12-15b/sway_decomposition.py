@@ -1,14 +1,20 @@
-import numpy as np
+"""The straight walk's lateral error split into the gait's sway and the slow drift (metrics.lateral_split), seed 0:
+pure RL, RGB in the paper's mode (defaults) and with the prior in the loop (the README's setting)."""
 from rgb_warp.config import LoopConfig
 from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.loop import run_task
+from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.tasks import get_task
-from rgb_warp.loop import run_task
-setup = load_setup("fastsac", planner=planner_options("fast")); task = get_task("straight_walk")
-CL = MPPIConfig(num_samples=32, horizon=0.4, num_knots=3, prior_in_loop=True, command_sigma=0.3, joints="none", ess_target=0, temperature_mode="spread", temperature=0.5)
-for name, kind, cfg in (("RL", "rl", None), ("RGB paper mode (defaults)", "rgb", MPPIConfig()), ("RGB prior in the loop (README setting)", "rgb", CL)):
-    ctrl = make_controller(setup, task, kind, cfg, backend="mujoco", loop=LoopConfig(mode="sync"))
-    traj = run_task(setup.world, ctrl, task, 0); ctrl.close()
-    y = traj.base_pos[:, 1]; dt = traj.time[1] - traj.time[0]; w = int(round(1.0 / dt))
-    trend = np.convolve(y, np.ones(w) / w, mode="same"); sl = slice(w, len(y) - w)
-    print("%s: lateral RMSE %.4f m; sway (y minus its 1 s moving average) RMSE %.4f m; the 1 s average's RMSE %.4f m" % (name, np.sqrt(np.mean((y - y[0])**2)), np.sqrt(np.mean((y - trend)[sl]**2)), np.sqrt(np.mean((trend - y[0])[sl]**2))), flush=True)
+
+setup = load_setup("fastsac", planner=planner_options("fast"))
+task = get_task("straight_walk")
+in_loop = MPPIConfig(num_samples=32, horizon=0.4, num_knots=3, prior_in_loop=True, command_sigma=0.3, joints="none",
+                     ess_target=0, temperature_mode="spread", temperature=0.5)
+for name, kind, config in (("RL", "rl", None), ("RGB, paper's mode (defaults)", "rgb", MPPIConfig()),
+                           ("RGB, prior in the loop", "rgb", in_loop)):
+    controller = make_controller(setup, task, kind, config, backend="mujoco", loop=LoopConfig(mode="sync"))
+    m = episode_metrics(run_task(setup.world, controller, task, 0), task)
+    controller.close()
+    print(f"{name}: lateral RMSE {m['lateral_rmse']:.4f} m of which sway {m['lateral_sway_rmse']:.4f} m"
+          f", drift {m['lateral_drift_rmse']:.4f} m (RMSEs; they add in quadrature)", flush=True)
