@@ -25,6 +25,8 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
 def lateral_split(error: np.ndarray, window: int) -> dict:
     """The lateral error as the gait's sway (the error minus its centred 1 s average) and the slow drift (that
     average), RMSE of each over the episode's interior (half a window in from each end; NaN if too short)."""
+    if len(error) <= window:
+        return {"lateral_sway_rmse": float("nan"), "lateral_drift_rmse": float("nan")}
     average = np.convolve(error, np.ones(window) / window, mode="same")
     inner = slice(window // 2, len(error) - window // 2)
     return {"lateral_sway_rmse": _rmse((error - average)[inner]), "lateral_drift_rmse": _rmse(average[inner])}
