@@ -89,3 +89,15 @@ def test_pushes_reach_the_world_in_async_mode_too(setup):
     traj = run_task(setup.world, ctrl, task, seed=0, realtime=True)
     ctrl.close()
     assert traj.base_pos[:, 1].max() > 0.1 and ctrl.planner_stats().plans > 0
+
+
+def test_lateral_error_splits_into_sway_and_drift():
+    from rgb_warp.metrics import lateral_split
+
+    t = np.arange(0, 10, 0.002)
+    sway, drift = 0.03 * np.sin(2 * np.pi * t), 0.01 * t  # a 1 s gait sway on a slow drift
+    split = lateral_split(sway + drift, 500)
+    assert split["lateral_sway_rmse"] == pytest.approx(0.03 / math.sqrt(2), rel=0.02)
+    inner = drift[250:-250]
+    assert split["lateral_drift_rmse"] == pytest.approx(float(np.sqrt(np.mean(inner**2))), rel=0.01)
+    assert math.isnan(lateral_split(sway[:400], 500)["lateral_sway_rmse"])
