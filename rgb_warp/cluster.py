@@ -1,8 +1,10 @@
 """The suite's episodes as Ray tasks: across the GPUs (and CPUs) of one machine or of a Ray cluster.
 
-Optional (`pip install -e ".[cluster]"`). Each episode is one task; a task asks for ``gpus_per_episode`` of a
-GPU (Ray sets CUDA_VISIBLE_DEVICES for it: 1 runs one episode per GPU at a time, 0.25 four) and
-``cpus_per_episode`` cores. Worker processes are reused, so each loads the robot and the policy once.
+Optional (`pip install -e ".[cluster]"`). Each episode is one task; an RGB episode asks for ``gpus_per_episode``
+of a GPU (Ray sets CUDA_VISIBLE_DEVICES for it: 1 runs one episode per GPU at a time, 0.25 four), a pure-RL one
+none; each asks Ray for ``cpus_per_episode`` cores (Ray counts them but does not pin: the plain-MuJoCo backend's
+thread pool still sizes itself from the process's affinity). Worker processes are reused, so each loads the robot
+and the policy once.
 """
 from __future__ import annotations
 
@@ -38,7 +40,9 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
                            f"{gpus_per_episode}")
     episode = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
     jobs = [(case, kind, planner_config, backend) for case in cases for kind in ("rl", "rgb")]
-    index = {episode.remote(job): k for k, job in enumerate(jobs)}
+    # the prior alone runs on the CPU: no GPU share for it
+    index = {(episode.options(num_gpus=0) if job[1] == "rl" else episode).remote(job): k
+             for k, job in enumerate(jobs)}
     results: list[dict | None] = [None] * len(jobs)
     pending = list(index)
     while pending:

@@ -332,9 +332,9 @@ class KnotMPPI:
         mean, costs, stats = self._graph() if self._graph is not None else self._iterate(self.backend.run_loaded)
         # one device->host copy of everything the plan hands on (the knots, the costs, the stats): the world's
         # PD loop evaluates the plan on the host, and the next plan's warm start is built there
-        H, J = self._shape
+        H, D = self._shape
         packed = self._to_host(torch.cat([mean.reshape(-1), costs, stats]))
-        mean, costs = packed[: H * J].view(H, J), packed[H * J : -5]
+        mean, costs = packed[: H * D].view(H, D), packed[H * D : -5]
         ess, diverged, overflowed, ok, scale = packed[-5:].tolist()
         all_diverged = ok == 0.0
         self.stats.plans += 1
@@ -384,7 +384,7 @@ class KnotMPPI:
                 J = self.num_joints
                 rollout = closed_loop_rollout(self.backend, targets[..., :J] - ctx.prior_targets, targets[..., J:],
                                               prior[0, :J], self.rollout_prior, context[0], self.policy_steps,
-                                              self._chunk_steps, self.lower[:J], self.upper[:J])
+                                              self._chunk_steps)
             costs = self.cost(rollout, ctx)
             bad = rollout.diverged() | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)

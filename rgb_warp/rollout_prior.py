@@ -83,9 +83,9 @@ class RolloutPrior:
 
 
 def closed_loop_rollout(backend, residual: torch.Tensor, command_offsets: torch.Tensor, first_target: torch.Tensor,
-                        prior: RolloutPrior, context: torch.Tensor, num_policy_steps: int, steps_per_chunk: int,
-                        lower: torch.Tensor, upper: torch.Tensor):
-    """Roll out targets = policy target + residual [N, T, J] (within [lower, upper]), chunk by chunk. The first
+                        prior: RolloutPrior, context: torch.Tensor, num_policy_steps: int, steps_per_chunk: int):
+    """Roll out targets = policy target + residual [N, T, J], chunk by chunk: exactly what the world executes
+    (q_rl + residual; the knots were clipped to the joint range, the policy's own targets are not). The first
     period's policy target is the world's; at each later policy step the policy gets the context's command plus
     that rollout's offset at that time (command_offsets [N, T, 3])."""
     last_action, phases, commands = prior.split_context(context, num_policy_steps)
@@ -99,7 +99,7 @@ def closed_loop_rollout(backend, residual: torch.Tensor, command_offsets: torch.
             base = prior.targets(qpos, qvel, commands[c - 1] + command_offsets[:, start], phases[c - 1])
         stop = min(start + steps_per_chunk, T)
         bases.append(base[:, None].expand(-1, stop - start, -1))
-        qpos, qvel = backend.run_chunk(start, torch.clamp(base[:, None] + residual[:, start:stop], lower, upper))
+        qpos, qvel = backend.run_chunk(start, base[:, None] + residual[:, start:stop])
     rollout = backend.loaded_rollout()
     rollout.prior_targets = torch.cat(bases, dim=1)
     return rollout

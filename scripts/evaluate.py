@@ -48,7 +48,8 @@ def main(argv=None) -> int:
         cases = [c for c in cases if c.prior in args.priors]
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {args.workers} workers; planner {planner}", flush=True)
+    where = "on Ray" if args.ray else f"{args.workers} workers"
+    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}", flush=True)
     start = time.perf_counter()
 
     partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)

@@ -41,7 +41,10 @@ def main(argv=None) -> int:
             config = MPPIConfig(**{**setting, "seed": seed})
             controller = make_controller(setup, task, "rgb", config, args.backend, LoopConfig(mode="sync"))
         start = time.perf_counter()
-        traj = run_task(setup.world, controller, task, seed)
+        try:
+            traj = run_task(setup.world, controller, task, seed)
+        finally:
+            controller.close()
         wall = time.perf_counter() - start
         m = episode_metrics(traj, task)
         line = {"setting": setting, "seed": seed, **{k: round(m[k], 4) if isinstance(m[k], float) else m[k]
@@ -51,7 +54,6 @@ def main(argv=None) -> int:
             line.update(ess_mean=round(float(np.mean(stats.ess)), 1),
                         sigma_scale_mean=round(float(np.mean(stats.sigma_scale)), 2))
         print(json.dumps({**line, "wall_s": round(wall)}), flush=True)
-        controller.close()
     return 0
 
 

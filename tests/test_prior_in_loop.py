@@ -42,10 +42,9 @@ def _nominal_rollout(setup, planner, rl, data, target):
 
 def _run(planner, residual, target, context, offsets=None):
     offsets = torch.zeros(*residual.shape[:2], 3) if offsets is None else offsets
-    J = planner.num_joints
     return closed_loop_rollout(planner.backend, residual, offsets, torch.as_tensor(target, dtype=torch.float32),
                                planner.rollout_prior, context, planner.policy_steps,
-                               chunk_steps(planner.backend.timestep), planner.lower[:J], planner.upper[:J])
+                               chunk_steps(planner.backend.timestep))
 
 
 def test_nominal_closed_loop_rollout_is_the_world_under_the_prior(setup):
@@ -80,12 +79,11 @@ def test_residual_changes_the_prior_targets_it_is_added_to(setup):
     pushed = _run(planner, residual, target, context)
     chunk = chunk_steps(planner.backend.timestep)
     first = slice(0, chunk)
-    lower, upper = planner.lower[:29], planner.upper[:29]
-    torch.testing.assert_close(pushed.targets[1, first], torch.clamp(nominal_targets[1, first] + 0.05, lower, upper))
+    torch.testing.assert_close(pushed.targets[1, first], nominal_targets[1, first] + 0.05)
     later = pushed.targets[1, chunk:] - nominal_targets[1, chunk:]
     assert not torch.allclose(later, torch.full_like(later, 0.05), atol=1e-3)  # the policy saw the new state
     torch.testing.assert_close(pushed.targets[0], nominal_targets[0])
-    torch.testing.assert_close(pushed.targets, torch.clamp(pushed.prior_targets + residual, lower, upper))
+    torch.testing.assert_close(pushed.targets, pushed.prior_targets + residual)
     distance = COST_TERMS["prior_distance"](pushed, None)  # the residual's size, not the distance to q_rl(t0)
     assert distance[0].abs().max() == 0 and distance[1].min() > 0
     offsets = torch.zeros(CL.num_samples, planner.horizon_steps, 3)

@@ -166,8 +166,7 @@ def _closed_loop(backend, policy, info, state, residual):
     offsets = torch.zeros(*residual.shape[:2], 3, device=backend.device)
     offsets[:, :, 2] = 0.2  # a turn command
     backend.load_state(state)
-    inf = torch.full((29,), torch.inf, device=backend.device)
-    return closed_loop_rollout(backend, residual.to(backend.device), offsets, first, prior, context, 2, 10, -inf, inf)
+    return closed_loop_rollout(backend, residual.to(backend.device), offsets, first, prior, context, 2, 10)
 
 
 @pytest.mark.slow

@@ -54,7 +54,8 @@ class MujocoBackend(RolloutBackend):
         if state is None:
             raise RuntimeError("MujocoBackend.run_chunk before load_state")
         controls = np.ascontiguousarray(targets.detach().cpu().numpy(), dtype=float)
-        states = self._chunk_states.get(stop - start)
+        whole = start == 0 and stop == self.horizon_steps  # the open-loop horizon: write straight into the buffer
+        states = self._states if whole else self._chunk_states.get(stop - start)
         if states is None:
             states = self._chunk_states[stop - start] = np.empty((self.num_samples, stop - start, self._state_size))
         if start == 0:
@@ -63,7 +64,8 @@ class MujocoBackend(RolloutBackend):
             initial, warmstart = self._states[:, start - 1], None
         self._pool.rollout(self.model, self._datas, np.ascontiguousarray(initial), controls,
                            initial_warmstart=warmstart, state=states)
-        self._states[:, start:stop] = states
+        if not whole:
+            self._states[:, start:stop] = states
         self._controls[:, start:stop] = controls
         last = self._as_torch(states[:, -1])
         return last[:, self._qpos_slice], last[:, self._qvel_slice]

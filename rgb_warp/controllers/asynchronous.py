@@ -102,7 +102,9 @@ class AsyncRGB(RGBController):
     def act(self, data: mujoco.MjData) -> np.ndarray:
         if self._error is not None:
             raise RuntimeError("the asynchronous planner thread failed") from self._error
-        self.set_command_offset(self._latest, data.time)
+        with self._cond:  # one plan per world step: the command offset and the targets from the same one
+            latest = self._latest
+        self.set_command_offset(latest, data.time)
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
@@ -114,7 +116,6 @@ class AsyncRGB(RGBController):
                 self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
                                   self.prior.current_command, context)
                 self._cond.notify()
-            latest = self._latest
         return self.apply(latest, data.time, q_rl)
 
     def end_episode(self) -> None:

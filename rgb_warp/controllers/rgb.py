@@ -12,6 +12,7 @@ import torch
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
+from rgb_warp.prior import POLICY_DT
 
 
 @dataclass
@@ -58,6 +59,9 @@ class RGBController:
         self.warm_start = warm_start
         self.physics_dt = prior.physics_dt
         self.horizon = planners[0].config.horizon
+        if planners[0].rollout_prior is not None and abs(prior.decimation * prior.physics_dt - POLICY_DT) > 1e-9:
+            raise ValueError(f"the prior-in-the-loop mode needs a world timestep that divides the policy period "
+                             f"{POLICY_DT} s; got {prior.physics_dt} s")
         self._table_steps = int(np.floor(self.horizon / self.physics_dt + 1e-9)) + 1
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
