@@ -14,7 +14,14 @@ from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
 from rgb_warp.costs import CostContext
 from rgb_warp.options import nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
-from rgb_warp.rollout_prior import PriorContext, RolloutPrior, chunk_steps, closed_loop_rollout, policy_steps
+from rgb_warp.rollout_prior import (
+    COMMAND_CHANNELS,
+    PriorContext,
+    RolloutPrior,
+    chunk_steps,
+    closed_loop_rollout,
+    policy_steps,
+)
 from rgb_warp.sampling import GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
@@ -235,7 +242,7 @@ class KnotMPPI:
             raise ValueError(f"sigma has {len(config.sigma)} values for {len(sampled)} sampled joints")
         # knot channels: the joints' targets; prior in the loop also offsets on the policy's command (vx, vy, wz)
         self.num_joints = J
-        D = J + 3 if config.prior_in_loop else J
+        D = J + COMMAND_CHANNELS if config.prior_in_loop else J
         sigma = torch.zeros(D, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         sigma[J:] = config.command_sigma

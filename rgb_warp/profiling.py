@@ -16,7 +16,7 @@ from rgb_warp.controllers import RLController
 from rgb_warp.factory import Setup, load_setup, make_backend
 from rgb_warp.mppi import KnotMPPI, MPPIConfig
 from rgb_warp.robot import PlannerModelOptions, standing_state
-from rgb_warp.rollout_prior import PriorContext, RolloutPrior, policy_steps
+from rgb_warp.rollout_prior import COMMAND_CHANNELS, PriorContext, RolloutPrior, policy_steps
 from rgb_warp.tasks import get_task
 
 
@@ -69,7 +69,7 @@ def profile_one(setup: Setup, backend_name: str, num_samples: int, plans: int, w
     planner.reset(state.qpos)
     mean = torch.tensor(setup.info.q_default, dtype=torch.float32)
     if config.prior_in_loop:  # and no command offset
-        mean = torch.cat([mean, torch.zeros(3)])
+        mean = torch.cat([mean, torch.zeros(COMMAND_CHANNELS)])
     mean = mean.expand(config.num_knots, -1)
     targets = noisy_targets(planner, mean)[..., : planner.num_joints].contiguous()
     device = backend.device

@@ -18,6 +18,8 @@ import torch
 
 from rgb_warp.prior import POLICY_DT, Policy, action_to_target, build_observation
 
+COMMAND_CHANNELS = 3  # (vx, vy, wz): the command-offset channels after the joints in a knot
+
 
 @dataclass(frozen=True)
 class PriorContext:
@@ -60,13 +62,13 @@ class RolloutPrior:
         self.last_action = torch.zeros(num_samples, self.num_joints, device=self.device)
 
     def context_size(self, num_policy_steps: int) -> int:
-        return self.num_joints + 5 * (num_policy_steps - 1)
+        return self.num_joints + (2 + COMMAND_CHANNELS) * (num_policy_steps - 1)  # + phases, commands
 
     def split_context(self, flat: torch.Tensor, num_policy_steps: int):
         """(last_action [J], phases [C-1, 2], commands [C-1, 3]) views of a flat device buffer."""
         later = num_policy_steps - 1
-        action, phases, commands = torch.split(flat, [self.num_joints, 2 * later, 3 * later])
-        return action, phases.view(later, 2), commands.view(later, 3)
+        action, phases, commands = torch.split(flat, [self.num_joints, 2 * later, COMMAND_CHANNELS * later])
+        return action, phases.view(later, 2), commands.view(later, COMMAND_CHANNELS)
 
     def begin(self, last_action: torch.Tensor) -> None:
         self.last_action.copy_(last_action.expand_as(self.last_action))

@@ -75,8 +75,11 @@ def main(argv=None) -> int:
     if args.breakdown and not torch.cuda.is_available():
         p.error("--breakdown times CUDA kernels: it needs a GPU")
     rows = []
-    configs = [MPPIConfig(horizon=h, num_knots=args.knots, prior_in_loop=args.prior_in_loop)
-               for h in (args.horizons or [MPPIConfig.horizon])]
+    try:
+        configs = [MPPIConfig(horizon=h, num_knots=args.knots, prior_in_loop=args.prior_in_loop)
+                   for h in (args.horizons or [MPPIConfig.horizon])]
+    except ValueError as exc:
+        p.error(str(exc))
     for backend, config in ((b, c) for b in args.backends for c in configs):
         for n in args.samples:
             if backend == "mujoco" and n > args.max_cpu_samples:

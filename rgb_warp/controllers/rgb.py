@@ -13,6 +13,7 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
 from rgb_warp.prior import POLICY_DT
+from rgb_warp.rollout_prior import COMMAND_CHANNELS
 
 
 @dataclass
@@ -106,7 +107,7 @@ class RGBController:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
         row = torch.as_tensor(prior_target, dtype=torch.float32)
         if self.prior_in_loop:
-            row = torch.cat([row, torch.zeros(3)])
+            row = torch.cat([row, torch.zeros(COMMAND_CHANNELS)])
         return row.expand(self.planner.config.num_knots, -1)
 
     def snapshot_context(self, t: float):
@@ -140,8 +141,10 @@ class RGBController:
         if not self.prior_in_loop:
             return
         step = None if applied is None else int(round((t - applied.plan.t0) / self.physics_dt))
-        fresh = step is not None and step < len(applied.table)
-        self.prior.command_offset = applied.table[step, -3:] if fresh else np.zeros(3)
+        if step is None or step >= len(applied.table):
+            self.prior.command_offset = np.zeros(COMMAND_CHANNELS)
+            return
+        self.prior.command_offset = applied.table[step, len(applied.plan.prior_target):]
 
     def close(self) -> None:
         """Release the planners' backends (thread pools, device buffers)."""
