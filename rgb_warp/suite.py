@@ -80,7 +80,14 @@ def full(seeds: int = 5) -> list[Case]:
             + _grid(["fastsac", "ppo"], still, [None, *at_time], range(seeds)))
 
 
-SUITES = {"smoke": smoke, "robust": robust, "full": full}
+def pushes(seeds: int = 5) -> list[Case]:
+    """Large pushes (beyond the robust grid, where the paper's mode was seen to fall while RL survives): both
+    priors x the straight walk (6 s) x 40 and 60 N s left, right and backward at 2 s."""
+    grid = [Push.impulse(2.0, i, d) for i in (40.0, 60.0) for d in ("left", "right", "backward")]
+    return _grid(["fastsac", "ppo"], [_short("straight_walk", 6.0)], grid, range(seeds))
+
+
+SUITES = {"smoke": smoke, "robust": robust, "pushes": pushes, "full": full}
 
 
 def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", setups: dict | None = None) -> dict:
