@@ -63,7 +63,8 @@ class RolloutBackend(ABC):
     What the planner calls:
     - ``load_state(state)``: the start state of the next rollouts (validated: a NaN state is refused);
     - ``run_loaded(targets [N, T, J]) -> Rollout`` from the loaded state (its tensors may be views of the
-      backend's buffers, valid until the next rollout);
+      backend's buffers, valid until the next rollout); by default the horizon as one ``run_chunk``, so a backend
+      implements either ``run_loaded`` or the two chunk methods below;
     - ``capture_plan(iterate, generators, reset)``: optional; capture ``iterate(run_loaded)`` (a whole planning
       iteration) as one graph and return its replay function, or None where the backend cannot;
     - ``run_chunk(start, targets [N, n, J])``: optional (the prior-in-the-loop mode); steps start..start+n of
@@ -96,8 +97,11 @@ class RolloutBackend(ABC):
     @abstractmethod
     def load_state(self, state: SimState) -> None: ...
 
-    @abstractmethod
-    def run_loaded(self, targets: torch.Tensor) -> Rollout: ...
+    def run_loaded(self, targets: torch.Tensor) -> Rollout:
+        """The whole horizon as one chunk (backends that cannot run chunks override this)."""
+        self._check_targets(targets)
+        self.run_chunk(0, targets)
+        return self.loaded_rollout()
 
     def capture_plan(self, iterate: Callable[[Callable[[torch.Tensor], Rollout]], Any],
                      generators: list[torch.Generator], reset: Callable[[], None] | None = None

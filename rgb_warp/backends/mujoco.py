@@ -41,11 +41,6 @@ class MujocoBackend(RolloutBackend):
         mujoco.mj_getState(self.model, d, out, STATE_SPEC)
         return out
 
-    def run_loaded(self, targets: torch.Tensor) -> Rollout:
-        self._check_targets(targets)
-        self.run_chunk(0, targets)
-        return self.loaded_rollout()
-
     def run_chunk(self, start: int, targets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One mujoco.rollout of the chunk's steps: from the loaded state (start 0, with its warm start) or from
         each rollout's last state (the solver's warm start is not part of the state: it starts cold there)."""

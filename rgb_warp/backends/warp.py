@@ -201,13 +201,6 @@ class WarpBackend(RolloutBackend):
         if self._state_copied is not None:
             self._state_copied.record()
 
-    def run_loaded(self, targets: torch.Tensor) -> Rollout:
-        """Roll out from the loaded state (device-only). The returned tensors are views of the backend's buffers,
-        valid until the next rollout."""
-        self._check_targets(targets)
-        self.run_chunk(0, targets)
-        return self.loaded_rollout()
-
     def run_chunk(self, start: int, targets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         stop = self._check_chunk(start, targets)
         self._targets[:, start:stop].copy_(targets)
