@@ -1,14 +1,15 @@
-"""Per-plan and per-step kernels: state broadcast to all worlds, ctrl from dense targets, state recording."""
+"""Per-plan and per-step kernels: start states broadcast to the worlds, ctrl from dense targets, state recording."""
 import warp as wp
 
 
 @wp.kernel
 def broadcast_state(
-    src_qpos: wp.array(dtype=wp.float32),
-    src_qvel: wp.array(dtype=wp.float32),
-    src_act: wp.array(dtype=wp.float32),
-    src_warmstart: wp.array(dtype=wp.float32),
+    src_qpos: wp.array2d(dtype=wp.float32),
+    src_qvel: wp.array2d(dtype=wp.float32),
+    src_act: wp.array2d(dtype=wp.float32),
+    src_warmstart: wp.array2d(dtype=wp.float32),
     src_time: wp.array(dtype=wp.float32),
+    group: int,
     qpos: wp.array2d(dtype=wp.float32),
     qvel: wp.array2d(dtype=wp.float32),
     act: wp.array2d(dtype=wp.float32),
@@ -16,15 +17,17 @@ def broadcast_state(
     time: wp.array(dtype=wp.float32),
     overflow: wp.array(dtype=wp.int32),
 ):
-    """One thread per world: copy the plan's start state into it and clear its overflow flags."""
+    """One thread per world: copy its start state (row w // group of the sources: a batch of episodes, each
+    with ``group`` rollouts) into it and clear its overflow flags."""
     w = wp.tid()
-    for i in range(src_qpos.shape[0]):
-        qpos[w, i] = src_qpos[i]
-    for i in range(src_qvel.shape[0]):
-        qvel[w, i] = src_qvel[i]
-        qacc_warmstart[w, i] = src_warmstart[i]
-    for i in range(src_act.shape[0]):
-        act[w, i] = src_act[i]
+    e = w // group
+    for i in range(src_qpos.shape[1]):
+        qpos[w, i] = src_qpos[e, i]
+    for i in range(src_qvel.shape[1]):
+        qvel[w, i] = src_qvel[e, i]
+        qacc_warmstart[w, i] = src_warmstart[e, i]
+    for i in range(src_act.shape[1]):
+        act[w, i] = src_act[e, i]
     time[w] = src_time[0]
     overflow[w] = 0
 

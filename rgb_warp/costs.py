@@ -4,7 +4,10 @@ A term is ``fn(rollout, ctx, **params) -> [N, T]`` (running cost per step), regi
 CostContext: what a term may read besides the rollout (the episode's start, the prior's command and targets,
 the PD gains and effort limits). A parameter without a default is required: a task that leaves it out is refused
 when its TaskCost is built, as is a parameter the term does not take. A parameter given as a PiecewiseLinear is a
-time-varying reference: it is evaluated at the rollout's times ([T]) before the term sees it.
+time-varying reference: it is evaluated at the rollout's times ([T]) before the term sees it; one given as
+PerEpisode (a batch of episodes, each its own value) becomes [N, T], each rollout its episode's reference.
+In a batch of episodes the context's fields have a leading rollout axis (start_qpos [N, nq], command [N, 3],
+prior_targets [N, T, J]): a term that indexes them from the last axis (``ctx.start_qpos[..., 1:2]``) serves both.
 A TaskCost sums weight x term over steps (or takes the last step of a terminal term). No term: pure RL.
 """
 from __future__ import annotations
@@ -17,7 +20,7 @@ from dataclasses import dataclass, field
 import torch
 
 from rgb_warp.backends.base import Rollout
-from rgb_warp.schedules import PiecewiseLinear
+from rgb_warp.schedules import PerEpisode, PiecewiseLinear
 
 CostFn = Callable[..., torch.Tensor]
 COST_TERMS: dict[str, CostFn] = {}
@@ -30,7 +33,8 @@ class CostContext:
 
     start_qpos: [nq] the episode's initial state (e.g. the straight walk's lateral reference);
     command: [3] the (vx, vy, wz) the prior was given for this plan; prior_targets: [T, J] the prior's
-    (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits."""
+    (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits.
+    A planner of a batch of episodes gives start_qpos, command and prior_targets per rollout ([N, .])."""
 
     start_qpos: torch.Tensor
     command: torch.Tensor
@@ -70,7 +74,7 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
 @register("lateral_position")
 def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Tensor:
     """(y - y_des)^2; y_des defaults to the episode's start y."""
-    ref = ctx.start_qpos[1] if y_des is None else y_des
+    ref = ctx.start_qpos[..., 1:2] if y_des is None else y_des
     return (rollout.qpos[..., 1] - ref) ** 2
 
 
@@ -89,12 +93,13 @@ def base_height(rollout: Rollout, ctx: CostContext, z_des) -> torch.Tensor:
 @register("velocity_tracking")
 def velocity_tracking(rollout: Rollout, ctx: CostContext, command=None) -> torch.Tensor:
     """||v_xy (heading frame) - (vx, vy)||^2; (vx, vy) defaults to the command the prior was given."""
-    target = ctx.command if command is None else command
+    target = ctx.command if command is None else torch.as_tensor(command, dtype=rollout.qvel.dtype,
+                                                                 device=rollout.qvel.device)
     yaw = base_yaw(rollout.qpos)
     c, s = torch.cos(yaw), torch.sin(yaw)
     vx, vy = rollout.qvel[..., 0], rollout.qvel[..., 1]
     forward, lateral = c * vx + s * vy, -s * vx + c * vy
-    return (forward - target[0]) ** 2 + (lateral - target[1]) ** 2
+    return (forward - target[..., 0:1]) ** 2 + (lateral - target[..., 1:2]) ** 2
 
 
 @register("fall")
@@ -118,8 +123,8 @@ def prior_distance(rollout: Rollout, ctx: CostContext) -> torch.Tensor:
 def torque_limit(rollout: Rollout, ctx: CostContext, margin=0.9) -> torch.Tensor:
     """Squared excess of the PD torque over margin x effort limit, summed over joints."""
     N = rollout.qpos.shape[0]
-    q_prev = torch.cat([rollout.qpos0[None, None, 7:].expand(N, 1, -1), rollout.qpos[:, :-1, 7:]], 1)
-    v_prev = torch.cat([rollout.qvel0[None, None, 6:].expand(N, 1, -1), rollout.qvel[:, :-1, 6:]], 1)
+    q_prev = torch.cat([rollout.qpos0[..., None, 7:].expand(N, 1, -1), rollout.qpos[:, :-1, 7:]], 1)
+    v_prev = torch.cat([rollout.qvel0[..., None, 6:].expand(N, 1, -1), rollout.qvel[:, :-1, 6:]], 1)
     tau = ctx.kp * (rollout.targets - q_prev) - ctx.kd * v_prev
     return (torch.relu(tau.abs() - margin * ctx.effort_limit) ** 2).sum(-1)
 
@@ -147,7 +152,8 @@ class CostTerm:
 
     def evaluate(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
         """[N, T] per-step cost, time-varying parameters evaluated at the rollout's times."""
-        params = {k: v(rollout.time) if isinstance(v, PiecewiseLinear) else v for k, v in self.params.items()}
+        params = {k: v(rollout.time) if isinstance(v, (PiecewiseLinear, PerEpisode)) else v
+                  for k, v in self.params.items()}
         return COST_TERMS[self.name](rollout, ctx, **params)
 
 

@@ -69,13 +69,13 @@ class PushSchedule:
 
     def __init__(self, model: mujoco.MjModel, pushes, policy_dt: float, gait_period: float):
         self.pushes = list(pushes)
-        self._body = []
+        self.bodies = []  # body id of each push
         for p in self.pushes:
             body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, p.body)
             if body < 0:
                 raise ValueError(f"push on unknown body {p.body!r}")
-            self._body.append(body)
-        self._start = [p.start_time(policy_dt, gait_period) for p in self.pushes]
+            self.bodies.append(body)
+        self.starts = [p.start_time(policy_dt, gait_period) for p in self.pushes]  # onset of each push [s]
         self._world_force: list[np.ndarray | None] = [None] * len(self.pushes)
 
     def apply(self, data: mujoco.MjData) -> None:
@@ -83,7 +83,7 @@ class PushSchedule:
             return
         data.xfrc_applied[:] = 0.0
         t = data.time + 1e-9
-        for k, (push, body, start) in enumerate(zip(self.pushes, self._body, self._start)):
+        for k, (push, body, start) in enumerate(zip(self.pushes, self.bodies, self.starts)):
             if not start <= t < start + push.duration:
                 continue
             if self._world_force[k] is None:  # heading frame at the onset

@@ -54,8 +54,9 @@ def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: st
 
 
 def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: str | None = None,
-                 **warp_options) -> RolloutBackend:
-    """``warp_options`` go to WarpBackend (e.g. solver_early_exit)."""
+                 num_starts: int = 1, **warp_options) -> RolloutBackend:
+    """``num_starts``: episodes planned together (E x N rollouts); ``warp_options`` go to WarpBackend (e.g.
+    solver_early_exit)."""
     name = resolve_backend(name)
     steps = config.horizon_steps(model.opt.timestep)
     if config.prior_in_loop:
@@ -63,10 +64,11 @@ def make_backend(name: str, model: mujoco.MjModel, config: MPPIConfig, device: s
     if name == "mujoco":
         from rgb_warp.backends.mujoco import MujocoBackend
 
-        return MujocoBackend(model, config.num_samples, steps, device="cpu")
+        return MujocoBackend(model, num_starts * config.num_samples, steps, device="cpu", num_starts=num_starts)
     from rgb_warp.backends.warp import WarpBackend
 
-    return WarpBackend(model, config.num_samples, steps, device=device, **warp_options)
+    return WarpBackend(model, num_starts * config.num_samples, steps, device=device, num_starts=num_starts,
+                       **warp_options)
 
 
 def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "auto", **planner_kwargs) -> KnotMPPI:

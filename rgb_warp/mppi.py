@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from rgb_warp import spline
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates
 from rgb_warp.costs import CostContext
 from rgb_warp.options import nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
@@ -115,13 +115,14 @@ class MPPIConfig:
 
 
 def _finite_std(costs: torch.Tensor, finite: torch.Tensor) -> torch.Tensor:
-    n = finite.sum().clamp_min(1)
-    mean = torch.where(finite, costs, 0.0).sum() / n
-    return torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum() / n).clamp_min(1e-12)
+    n = finite.sum(-1, keepdim=True).clamp_min(1)
+    mean = torch.where(finite, costs, 0.0).sum(-1, keepdim=True) / n
+    return torch.sqrt(torch.where(finite, (costs - mean) ** 2, 0.0).sum(-1, keepdim=True) / n).clamp_min(1e-12)
 
 
 def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "absolute") -> torch.Tensor:
-    """softmax(-(S - S_min)/lambda) computed stably and without host syncs.
+    """softmax(-(S - S_min)/lambda) over the last axis (the samples; leading axes: episodes), computed stably and
+    without host syncs.
 
     Non-finite costs get zero weight; if every cost is non-finite, all weights are zero.
     mode "spread": lambda is scaled by the standard deviation of the finite costs.
@@ -129,14 +130,17 @@ def importance_weights(costs: torch.Tensor, temperature: float, mode: str = "abs
     finite = torch.isfinite(costs)
     if mode == "spread":
         temperature = temperature * _finite_std(costs, finite)
-    s_min = torch.where(finite, costs, torch.inf).amin()
+    s_min = torch.where(finite, costs, torch.inf).amin(-1, keepdim=True)
     logits = torch.where(finite, -(costs - s_min) / temperature, -torch.inf)
-    return torch.nan_to_num(torch.softmax(logits, dim=0), nan=0.0)
+    return torch.nan_to_num(torch.softmax(logits, dim=-1), nan=0.0)
 
 
 class MPPIUpdate:
     """The update rule: importance weights of the costs, mean + sum_n w_n eps_n (the seam for new rules:
-    any object with ``weights(costs) -> [N]`` and ``step(weights, eps) -> [H, J]``)."""
+    any object with ``weights(costs [N]) -> [N]`` and ``step(weights, eps [N, H, J]) -> [H, J]``; this one is
+    also ``batched``: leading episode axes pass through)."""
+
+    batched = True
 
     def __init__(self, temperature: float, mode: str = "absolute"):
         self.temperature, self.mode = temperature, mode
@@ -145,7 +149,14 @@ class MPPIUpdate:
         return importance_weights(costs, self.temperature, self.mode)
 
     def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
-        return torch.einsum("n,nhj->hj", weights, eps)
+        return torch.einsum("...n,...nhj->...hj", weights, eps)
+
+
+def per_episode(fn, *batches: torch.Tensor) -> torch.Tensor:
+    """fn applied to a batch of episodes: at once where fn is ``batched``, else episode by episode."""
+    if getattr(fn, "batched", False) or getattr(getattr(fn, "__self__", None), "batched", False):
+        return fn(*batches)
+    return torch.stack([fn(*rows) for rows in zip(*batches)])
 
 
 @dataclass
@@ -221,19 +232,30 @@ class KnotMPPI:
     whole iteration (noise, spline, rollout, cost, weights, update) is captured as one CUDA graph on the first
     plan and replayed after. Per plan one host->device copy of the inputs (mean knots, prior knots, command)
     and of the start state, one device->host copy of the result.
+
+    ``seeds``: a batch of E episodes planned together (default: one, ``config.seed``): the backend rolls out
+    E x N worlds (built with num_starts E), each episode its own noise stream, weights and update
+    (``plan_batch``: device tensors in and out, no host sync).
     """
 
     def __init__(self, config: MPPIConfig, backend: RolloutBackend, joint_names: Sequence[str],
                  joint_range: torch.Tensor, cost: CostCallable, gains: Gains | None = None,
-                 sampler=None, update=None, capture_plan: bool = True, rollout_prior: RolloutPrior | None = None):
+                 sampler=None, update=None, capture_plan: bool = True, rollout_prior: RolloutPrior | None = None,
+                 seeds: Sequence[int] | None = None):
         self.config = config
         self.backend = backend
         self.cost = cost
         self.device = backend.device
         self.horizon_steps = config.horizon_steps(backend.timestep)
-        if backend.num_samples != config.num_samples or backend.horizon_steps != self.horizon_steps:
-            raise ValueError(f"backend built for N={backend.num_samples}, T={backend.horizon_steps}; "
-                             f"config asks N={config.num_samples}, T={self.horizon_steps}")
+        seeds = [config.seed] if seeds is None else list(seeds)
+        E = self.num_episodes = len(seeds)
+        if E < 1 or backend.num_starts != E or backend.num_samples != E * config.num_samples \
+                or backend.horizon_steps != self.horizon_steps:
+            raise ValueError(f"backend built for {backend.num_starts} start state(s), {backend.num_samples} "
+                             f"rollouts, T={backend.horizon_steps}; the planner asks {E} x N={config.num_samples}, "
+                             f"T={self.horizon_steps}")
+        if rollout_prior is not None and E > 1:
+            raise ValueError("the prior-in-the-loop mode plans one episode at a time (no batch of episodes)")
         J = len(joint_names)
         if tuple(joint_range.shape) != (J, 2):
             raise ValueError(f"joint_range has shape {tuple(joint_range.shape)}, expected ({J}, 2)")
@@ -246,9 +268,10 @@ class KnotMPPI:
         sigma = torch.zeros(D, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
         sigma[J:] = config.command_sigma
-        self.generator = torch.Generator(device=self.device).manual_seed(config.seed)
+        self.generators = [torch.Generator(device=self.device).manual_seed(seed) for seed in seeds]
+        self.generator = self.generators[0]
         if sampler is None:
-            sampler = GaussianKnotSampler(sigma, config.num_samples, self.generator,
+            sampler = GaussianKnotSampler(sigma, config.num_samples, self.generators,
                                           config.ess_target * config.num_samples, config.ess_rate)
         self.sampler = sampler
         if update is None:
@@ -263,8 +286,8 @@ class KnotMPPI:
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         H = config.num_knots
         # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command (| the
-        # rollouts' prior context)]
-        self._sizes = (H * D, H * D, 3)
+        # rollouts' prior context)], each [E, .]
+        self._sizes = (E * H * D, E * H * D, E * 3)
         self.rollout_prior = rollout_prior
         if config.prior_in_loop != (rollout_prior is not None):
             raise ValueError("MPPIConfig.prior_in_loop needs a RolloutPrior (and a RolloutPrior needs prior_in_loop)")
@@ -279,7 +302,7 @@ class KnotMPPI:
         self._staging = torch.zeros(self._inputs.shape, pin_memory=self.device.type == "cuda")
         gains = gains or Gains(np.zeros(J), np.zeros(J), np.full(J, np.inf))
         on_device = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
-        self._start = torch.zeros(backend.model.nq, device=self.device)
+        self._start = torch.zeros(E, backend.model.nq, device=self.device)
         self._gains = tuple(on_device(g) for g in (gains.kp, gains.kd, gains.effort_limit))
         self._shape = (H, D)
         self.stats = PlannerStats()
@@ -289,10 +312,12 @@ class KnotMPPI:
         self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
 
     def reset(self, start_qpos) -> None:
-        """A new episode: its start state (CostContext.start_qpos) and fresh statistics."""
+        """A new episode (or batch of them): its start state (CostContext.start_qpos; [nq], or [E, nq]) and
+        fresh statistics."""
         start = torch.as_tensor(np.asarray(start_qpos), dtype=torch.float32)
-        if self._start.shape != start.shape:  # the buffer may be captured in a CUDA graph: never reallocate it
-            raise ValueError(f"start qpos has shape {tuple(start.shape)}, the planner's model "
+        start = start[None] if start.ndim == 1 else start
+        if start.shape != self._start.shape:  # the buffer may be captured in a CUDA graph: never reallocate it
+            raise ValueError(f"start qpos has shape {tuple(start.shape)}, the planner's (episodes, model) "
                              f"{tuple(self._start.shape)}")
         self._start.copy_(start)
         if hasattr(self.sampler, "reset"):
@@ -312,6 +337,8 @@ class KnotMPPI:
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
         the update is skipped (the mean knots are returned) and counted. One host sync, at the end."""
+        if self.num_episodes != 1:
+            raise ValueError(f"plan() is for one episode; this planner plans {self.num_episodes}: use plan_batch")
         mean_knots = mean_knots.detach().to("cpu", torch.float32)
         prior_knots = mean_knots if prior_knots is None else prior_knots.detach().to("cpu", torch.float32)
         if mean_knots.shape != self._shape or prior_knots.shape != self._shape:
@@ -330,17 +357,11 @@ class KnotMPPI:
         torch.cat(inputs, out=self._staging)
         self._inputs.copy_(self._staging, non_blocking=True)
         self.backend.load_state(state)
-        if self._capture_wanted:
-            self._capture_wanted = False
-            generators = {id(g): g for g in (self.generator, getattr(self.sampler, "generator", None)) if g is not None}
-            self._graph = self.backend.capture_plan(lambda run: self._iterate(run), list(generators.values()),
-                                                    getattr(self.sampler, "reset", None))
-            self.graph_mode = "plan" if self._graph is not None else self.backend.graph_mode
-        mean, costs, stats = self._graph() if self._graph is not None else self._iterate(self.backend.run_loaded)
+        mean, costs, stats = self._run()
         # one device->host copy of everything the plan hands on (the knots, the costs, the stats): the world's
         # PD loop evaluates the plan on the host, and the next plan's warm start is built there
         H, D = self._shape
-        packed = self._to_host(torch.cat([mean.reshape(-1), costs, stats]))
+        packed = self._to_host(torch.cat([mean.reshape(-1), costs.reshape(-1), stats.reshape(-1)]))
         mean, costs = packed[: H * D].view(H, D), packed[H * D : -5]
         ess, diverged, overflowed, ok, scale = packed[-5:].tolist()
         all_diverged = ok == 0.0
@@ -352,6 +373,32 @@ class KnotMPPI:
         self.stats.sigma_scale.append(scale)
         return Plan(state.time, mean, self.knot_times_host, self.config.interpolation,
                     prior_knots[0, : self.num_joints].numpy(), prior_step, costs, ess, int(diverged), all_diverged)
+
+    def plan_batch(self, states: StartStates, mean_knots: torch.Tensor, prior_knots: torch.Tensor,
+                   command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """One plan for each of the E episodes, from their states: mean and prior knots [E, H, J], commands
+        [E, 3] (device tensors) -> (refined knots [E, H, J], costs [E, N], stats [E, 5]: ESS, diverged,
+        overflowed, any finite, noise scale), device tensors the next plan overwrites. No host sync."""
+        E, (H, D) = self.num_episodes, self._shape
+        if tuple(mean_knots.shape) != (E, H, D) or tuple(prior_knots.shape) != (E, H, D) \
+                or tuple(command.shape) != (E, 3):
+            raise ValueError(f"plan_batch got knots {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)} and "
+                             f"commands {tuple(command.shape)}; expected ({E}, {H}, {D}) and ({E}, 3)")
+        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), command.reshape(-1)], out=self._inputs)
+        self.backend.load_states(states)
+        return self._run()
+
+    def _run(self):
+        """The plan's iterations from the loaded inputs: captured on the first plan (where the backend can),
+        replayed after."""
+        if self._capture_wanted:
+            self._capture_wanted = False
+            generators = {id(g): g for g in (*self.generators, *getattr(self.sampler, "generators", ()),
+                                             getattr(self.sampler, "generator", None)) if g is not None}
+            self._graph = self.backend.capture_plan(lambda run: self._iterate(run), list(generators.values()),
+                                                    getattr(self.sampler, "reset", None))
+            self.graph_mode = "plan" if self._graph is not None else self.backend.graph_mode
+        return self._graph() if self._graph is not None else self._iterate(self.backend.run_loaded)
 
     def _to_host(self, packed: torch.Tensor) -> torch.Tensor:
         """Device->host copy that waits without spinning a CPU core on a GPU (a blocking-sync event): the
@@ -366,44 +413,52 @@ class KnotMPPI:
         self._copied.synchronize()
         return self._host_buffer.clone()  # the plan keeps its own copy; the buffer serves the next plan
 
+    def _per_rollout(self, x: torch.Tensor) -> torch.Tensor:
+        """[E, ...] per episode -> [E * N, ...] per rollout; one episode: shared, [...] (CostContext's shapes)."""
+        E, N = self.num_episodes, self.config.num_samples
+        return x[0] if E == 1 else x.repeat_interleave(N, dim=0)
+
     def _context(self, prior_knots: torch.Tensor, command: torch.Tensor) -> CostContext:
         kp, kd, limit = self._gains
-        prior_targets = spline.interpolate(prior_knots[None], self.W)[0, :, : self.num_joints]
-        return CostContext(self._start, command, prior_targets, kp, kd, limit)
+        prior_targets = spline.interpolate(prior_knots, self.W)[..., : self.num_joints]
+        return CostContext(self._per_rollout(self._start), self._per_rollout(command),
+                           self._per_rollout(prior_targets), kp, kd, limit)
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
-        """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots, last costs,
-        stats [5]: ESS, diverged, overflowed, any finite, the sampler's noise scale). ``run(targets [N, T, J])``
-        rolls out from the loaded state."""
+        """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots [E, H, D], last
+        costs [E, N], stats [E, 5]: ESS, diverged, overflowed, any finite, the sampler's noise scale).
+        ``run(targets [E * N, T, J])`` rolls out from the loaded states."""
+        E, N = self.num_episodes, self.config.num_samples
         mean_flat, prior_flat, command, *context = torch.split(self._inputs, self._sizes)
-        base, prior = mean_flat.view(self._shape), prior_flat.view(self._shape)
-        ctx = self._context(prior, command)
+        base, prior = mean_flat.view(E, *self._shape), prior_flat.view(E, *self._shape)
+        ctx = self._context(prior, command.view(E, 3))
         mean = base
-        diverged = torch.zeros((), device=self.device)
-        overflowed = torch.zeros((), device=self.device)
-        any_finite = torch.ones((), dtype=torch.bool, device=self.device)
+        diverged = torch.zeros(E, device=self.device)
+        overflowed = torch.zeros(E, device=self.device)
+        any_finite = torch.ones(E, dtype=torch.bool, device=self.device)
         for _ in range(self.config.iterations):
-            eps = self.sampler(mean)
-            targets = spline.interpolate(self.clip(mean + eps), self.W)
+            eps = per_episode(self.sampler, mean)  # [E, N, H, D]
+            targets = spline.interpolate(self.clip(mean[:, None] + eps), self.W).flatten(0, 1)  # [E * N, T, D]
             if self.rollout_prior is None:
                 rollout = run(targets)
             else:  # residuals on the prior's own targets (which the rollouts compute as they go) and its command
                 J = self.num_joints
                 rollout = closed_loop_rollout(self.backend, targets[..., :J] - ctx.prior_targets, targets[..., J:],
-                                              prior[0, :J], self.rollout_prior, context[0], self.policy_steps,
+                                              prior[0, 0, :J], self.rollout_prior, context[0], self.policy_steps,
                                               self._chunk_steps)
-            costs = self.cost(rollout, ctx)
-            bad = rollout.diverged() | ~torch.isfinite(costs)
+            costs = self.cost(rollout, ctx).view(E, N)
+            bad = rollout.diverged().view(E, N) | ~torch.isfinite(costs)
             costs = torch.where(bad, torch.full_like(costs, torch.inf), costs)
-            diverged = diverged + bad.sum()
+            diverged = diverged + bad.sum(1)
             if rollout.overflow is not None:
-                overflowed = overflowed + rollout.overflow.sum()
-            weights = self.update.weights(costs)
-            any_finite = any_finite & (~bad).any()
-            mean = torch.where(any_finite, self.clip(mean + self.update.step(weights, eps)), base)
-        ess = 1.0 / (weights**2).sum().clamp_min(1e-30) * any_finite
-        scale = torch.ones((), device=self.device)
+                overflowed = overflowed + rollout.overflow.view(E, N).sum(1)
+            weights = per_episode(self.update.weights, costs)
+            any_finite = any_finite & (~bad).any(1)
+            step = per_episode(self.update.step, weights, eps)
+            mean = torch.where(any_finite[:, None, None], self.clip(mean + step), base)
+        ess = 1.0 / (weights**2).sum(1).clamp_min(1e-30) * any_finite
+        scale = torch.ones(E, device=self.device)
         if hasattr(self.sampler, "adapt"):  # an adaptive sampler's noise scale for the next plan
-            self.sampler.adapt(ess)
-            scale = self.sampler.scale
-        return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float(), scale])
+            self.sampler.adapt(ess if getattr(self.sampler, "batched", False) else ess[0])
+            scale = self.sampler.scale.expand(E)
+        return mean, costs, torch.stack([ess, diverged, overflowed, any_finite.float(), scale], dim=1)

@@ -8,20 +8,25 @@ class GaussianKnotSampler:
     """eps ~ N(0, diag(sigma^2)) per knot and joint, [N, H, J]; sample 0 is the un-perturbed mean.
 
     A sampler is any callable ``(mean [H, J]) -> eps [N, H, J]`` that keeps sample 0 at zero (the nominal: the
-    prior, or the warm-started plan) and draws from ``generator`` (so a captured CUDA graph advances it)."""
+    prior, or the warm-started plan) and draws from ``generator`` (so a captured CUDA graph advances it).
+    This one is also ``batched``: given E generators (a batch of E episodes) it takes means [E, H, J] and gives
+    [E, N, H, J], episode e's noise drawn from generator e exactly as a planner of that episode alone would."""
 
-    def __init__(self, sigma: torch.Tensor, num_samples: int, generator: torch.Generator, ess_target: float = 0.0,
-                 rate: float = 0.05, min_scale: float = 0.1):
+    batched = True
+
+    def __init__(self, sigma: torch.Tensor, num_samples: int, generator: torch.Generator | list[torch.Generator],
+                 ess_target: float = 0.0, rate: float = 0.05, min_scale: float = 0.1):
         self.sigma = sigma  # [J] 0 for joints that are not sampled
         self.num_samples = num_samples
-        self.generator = generator
+        self.generators = list(generator) if isinstance(generator, (list, tuple)) else [generator]
+        self.generator = self.generators[0]
         # adaptive noise (ess_target > 0, a sample count): after each plan sigma is scaled by
         # (ESS / target)^rate, within [min_scale, 1] x the configured sigma. Where the sampled costs spread much
         # more than the temperature (a large task error, a push, a prior that the noise shakes) the weights turn
         # greedy (ESS -> 1) and the update is one violent sample; a smaller sigma brings the spread back to the
         # temperature's scale, and the update back to a gentle weighted average.
         self.ess_target, self.rate, self.min_scale = ess_target, rate, min_scale
-        self.scale = torch.ones((), device=sigma.device)
+        self.scale = torch.ones(len(self.generators), device=sigma.device)  # one per episode
 
     def reset(self) -> None:
         self.scale.fill_(1.0)
@@ -30,15 +35,19 @@ class GaussianKnotSampler:
         # not clipped: clipping mean + eps at the joint limits would make the noise's average point away from the
         # limits, and the update would drift with it even when all costs are equal (measured: the walk lost 2 %
         # of its speed); the planner clips the knots a rollout executes
-        H, J = mean.shape
-        eps = torch.randn((self.num_samples, H, J), generator=self.generator, device=mean.device) * self.sigma
+        batch = mean.ndim == 3
+        means = mean if batch else mean[None]
+        if len(means) != len(self.generators):
+            raise ValueError(f"{len(means)} means for a sampler with {len(self.generators)} noise streams")
+        eps = torch.stack([torch.randn((self.num_samples, *m.shape), generator=g, device=mean.device)
+                           for m, g in zip(means, self.generators)]) * self.sigma
         if self.ess_target > 0:
-            eps = eps * self.scale
-        eps[0] = 0.0
-        return eps
+            eps = eps * self.scale[:, None, None, None]
+        eps[:, 0] = 0.0
+        return eps if batch else eps[0]
 
     def adapt(self, ess: torch.Tensor) -> None:
-        """In place on the device (no host sync: it runs inside a captured plan)."""
+        """In place on the device (no host sync: it runs inside a captured plan); ess: [E] (or a scalar)."""
         if self.ess_target > 0:
             factor = (ess.clamp_min(1.0) / self.ess_target) ** self.rate
             self.scale.copy_((self.scale * factor).clamp(self.min_scale, 1.0))

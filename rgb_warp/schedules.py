@@ -93,3 +93,41 @@ class CommandSchedule:
 
     def first(self) -> tuple[float, float, float]:
         return self.values[0]
+
+
+class PerEpisode:
+    """A cost parameter with its own value for each of E episodes of a batch (numbers, or PiecewiseLinear
+    references that share their knot times), each for its ``group`` consecutive rollouts. Called with the
+    rollouts' times [T] it gives [E * group, T] in a few device ops (no loop over episodes)."""
+
+    def __init__(self, values, group: int):
+        values = list(values)
+        refs = [v for v in values if isinstance(v, PiecewiseLinear)]
+        times = refs[0].times if refs else (0.0,)
+        if any(r.times != times for r in refs):
+            raise ValueError(f"episodes of one batch must share a reference's knot times (got "
+                             f"{sorted({r.times for r in refs})}); run them in separate batches")
+        if not all(isinstance(v, PiecewiseLinear) or (isinstance(v, (int, float)) and math.isfinite(v))
+                   for v in values):
+            raise ValueError(f"a per-episode parameter takes numbers or PiecewiseLinear references, got {values}")
+        rows = [v.values if isinstance(v, PiecewiseLinear) else (float(v),) * len(times) for v in values]
+        self.times, self.values, self.group = times, np.array(rows), group
+        self._cache: dict = {}
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def __call__(self, t: torch.Tensor) -> torch.Tensor:
+        key = (t.device, t.dtype)
+        if key not in self._cache:  # no host->device copy per call (nor inside a captured CUDA graph)
+            self._cache[key] = (torch.tensor(self.times, dtype=t.dtype, device=t.device),
+                                torch.tensor(self.values, dtype=t.dtype, device=t.device))
+        xp, fp = self._cache[key]
+        if len(self.times) == 1:
+            per_episode = fp[:, :1].expand(-1, t.shape[0])
+        else:
+            tc = t.clamp(xp[0], xp[-1])
+            i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(self.times) - 2)
+            u = (tc - xp[i]) / (xp[i + 1] - xp[i])
+            per_episode = fp[:, i] + u * (fp[:, i + 1] - fp[:, i])
+        return per_episode.repeat_interleave(self.group, dim=0)

@@ -33,6 +33,32 @@ class SimState:
                 raise FloatingPointError(f"planner was given a non-finite state ({name} has NaN/inf)")
 
 
+@dataclass(frozen=True)
+class StartStates:
+    """The start states of a batch of E episodes (one per episode, all at the same simulated time): arrays
+    [E, .], host numpy or torch on any device (a backend copies them where it needs them)."""
+
+    time: float
+    qpos: Any
+    qvel: Any
+    act: Any
+    qacc_warmstart: Any
+
+    @classmethod
+    def from_datas(cls, datas: list[mujoco.MjData]) -> StartStates:
+        rows = lambda name: np.stack([getattr(d, name) for d in datas])
+        return cls(float(datas[0].time), rows("qpos"), rows("qvel"), rows("act"), rows("qacc_warmstart"))
+
+    @classmethod
+    def of(cls, state: SimState) -> StartStates:
+        """One start state as a batch of one."""
+        return cls(state.time, state.qpos[None], state.qvel[None], state.act[None], state.qacc_warmstart[None])
+
+    @property
+    def num_starts(self) -> int:
+        return len(self.qpos)
+
+
 @dataclass
 class Rollout:
     """Batched trajectory features on the planner's device. Index t is the state after physics step t."""
@@ -41,8 +67,8 @@ class Rollout:
     qvel: torch.Tensor  # [N, T, nv]
     targets: torch.Tensor  # [N, T, J]  ctrl applied during step t
     time: torch.Tensor  # [T]  absolute simulated time of each state
-    qpos0: torch.Tensor  # [nq]  start state
-    qvel0: torch.Tensor  # [nv]
+    qpos0: torch.Tensor  # [nq]  start state (a batch of episodes: [N, nq], each rollout's own)
+    qvel0: torch.Tensor  # [nv]  (or [N, nv])
     overflow: torch.Tensor | None = None  # [N] bool: a contact/constraint buffer overflowed in that world
     dt: float = 0.002  # the rollout's physics step [s]
     prior_targets: torch.Tensor | None = None  # [N, T, J] prior in the loop: each rollout's own policy targets
@@ -58,10 +84,12 @@ class Rollout:
 
 
 class RolloutBackend(ABC):
-    """N open-loop rollouts of T physics steps from one state, everything on ``self.device``.
+    """N open-loop rollouts of T physics steps from one state, everything on ``self.device``; or, built with
+    ``num_starts`` E > 1 (a batch of episodes), from E states, rollout i from state i // (N / E).
 
     What the planner calls:
     - ``load_state(state)``: the start state of the next rollouts (validated: a NaN state is refused);
+    - ``load_states(states)``: E start states (StartStates; optional: backends that batch episodes);
     - ``run_loaded(targets [N, T, J]) -> Rollout`` from the loaded state (its tensors may be views of the
       backend's buffers, valid until the next rollout); by default the horizon as one ``run_chunk``, so a backend
       implements either ``run_loaded`` or the two chunk methods below;
@@ -77,10 +105,14 @@ class RolloutBackend(ABC):
 
     name: str = "base"
     graph_mode: str = "none"
+    num_starts: int = 1  # start states per load (episodes of a batch)
 
-    def __init__(self, model: mujoco.MjModel, num_samples: int, horizon_steps: int, device: str | torch.device):
+    def __init__(self, model: mujoco.MjModel, num_samples: int, horizon_steps: int, device: str | torch.device,
+                 num_starts: int = 1):
         if num_samples < 1:
             raise ValueError(f"num_samples must be >= 1, got {num_samples}")
+        if num_starts < 1 or num_samples % num_starts:
+            raise ValueError(f"num_starts must be >= 1 and divide num_samples ({num_samples}), got {num_starts}")
         if horizon_steps < 1:
             raise ValueError(f"horizon_steps must be >= 1, got {horizon_steps}")
         self.model = model
@@ -88,6 +120,12 @@ class RolloutBackend(ABC):
         self.horizon_steps = horizon_steps
         self.device = torch.device(device)
         self.timestep = float(model.opt.timestep)
+        self.num_starts = num_starts
+
+    @property
+    def group(self) -> int:
+        """Rollouts per start state."""
+        return self.num_samples // self.num_starts
 
     def _check_targets(self, targets: torch.Tensor) -> None:
         expected = (self.num_samples, self.horizon_steps, self.model.nu)
@@ -96,6 +134,13 @@ class RolloutBackend(ABC):
 
     @abstractmethod
     def load_state(self, state: SimState) -> None: ...
+
+    def load_states(self, states: StartStates) -> None:
+        raise NotImplementedError(f"the {self.name!r} backend cannot roll out from several start states")
+
+    def _check_states(self, states: StartStates) -> None:
+        if states.num_starts != self.num_starts:
+            raise ValueError(f"{states.num_starts} start states for a backend built for {self.num_starts}")
 
     def run_loaded(self, targets: torch.Tensor) -> Rollout:
         """The whole horizon as one chunk (backends that cannot run chunks override this)."""

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from mujoco import rollout as mj_rollout
 
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -16,8 +16,9 @@ STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 class MujocoBackend(RolloutBackend):
     name = "mujoco"
 
-    def __init__(self, model, num_samples, horizon_steps, device="cpu", nthread: int | None = None):
-        super().__init__(model, num_samples, horizon_steps, device)
+    def __init__(self, model, num_samples, horizon_steps, device="cpu", nthread: int | None = None,
+                 num_starts: int = 1):
+        super().__init__(model, num_samples, horizon_steps, device, num_starts)
         self.nthread = nthread or len(os.sched_getaffinity(0)) or 1  # the cores this process may use
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._datas = [mujoco.MjData(model) for _ in range(self.nthread)]
@@ -28,15 +29,29 @@ class MujocoBackend(RolloutBackend):
         self._qpos_slice = slice(1, 1 + model.nq)  # FULLPHYSICS = [time, qpos, qvel, act, ...]
         self._qvel_slice = slice(1 + model.nq, 1 + model.nq + model.nv)
         self._chunk_states: dict[int, np.ndarray] = {}  # chunk length -> output buffer
-        self._state: SimState | None = None
+        self._loaded = None  # (time, then per rollout: initial state, warm start, qpos0, qvel0)
 
     def load_state(self, state: SimState) -> None:
         state.validate()
-        self._state = state
+        self.load_states(StartStates.of(state))
 
-    def _initial_state(self, state: SimState) -> np.ndarray:
+    def load_states(self, states: StartStates) -> None:
+        """E start states, each for its group of N / E rollouts (host arrays; validated like load_state)."""
+        self._check_states(states)
+        host = {k: np.asarray(torch.as_tensor(getattr(states, k)).cpu(), dtype=float)
+                for k in ("qpos", "qvel", "act", "qacc_warmstart")}
+        for name in ("qpos", "qvel", "act"):
+            if not np.all(np.isfinite(host[name])):
+                raise FloatingPointError(f"planner was given a non-finite state ({name} has NaN/inf)")
+        initial = np.stack([self._initial_state(states.time, q, v, a)
+                            for q, v, a in zip(host["qpos"], host["qvel"], host["act"])])
+        repeat = lambda x: np.repeat(x, self.group, axis=0)
+        qpos0, qvel0 = (repeat(host[k]) if self.num_starts > 1 else host[k][0] for k in ("qpos", "qvel"))
+        self._loaded = (states.time, repeat(initial), repeat(host["qacc_warmstart"]), qpos0, qvel0)
+
+    def _initial_state(self, time, qpos, qvel, act) -> np.ndarray:
         d = self._scratch
-        d.time, d.qpos[:], d.qvel[:], d.act[:] = state.time, state.qpos, state.qvel, state.act
+        d.time, d.qpos[:], d.qvel[:], d.act[:] = time, qpos, qvel, act
         out = np.empty(self._state_size)
         mujoco.mj_getState(self.model, d, out, STATE_SPEC)
         return out
@@ -45,8 +60,7 @@ class MujocoBackend(RolloutBackend):
         """One mujoco.rollout of the chunk's steps: from the loaded state (start 0, with its warm start) or from
         each rollout's last state (the solver's warm start is not part of the state: it starts cold there)."""
         stop = self._check_chunk(start, targets)
-        state = self._state
-        if state is None:
+        if self._loaded is None:
             raise RuntimeError("MujocoBackend.run_chunk before load_state")
         controls = np.ascontiguousarray(targets.detach().cpu().numpy(), dtype=float)
         whole = start == 0 and stop == self.horizon_steps  # the open-loop horizon: write straight into the buffer
@@ -54,7 +68,7 @@ class MujocoBackend(RolloutBackend):
         if states is None:
             states = self._chunk_states[stop - start] = np.empty((self.num_samples, stop - start, self._state_size))
         if start == 0:
-            initial, warmstart = self._initial_state(state)[None], state.qacc_warmstart[None]
+            _, initial, warmstart, _, _ = self._loaded
         else:
             initial, warmstart = self._states[:, start - 1], None
         self._pool.rollout(self.model, self._datas, np.ascontiguousarray(initial), controls,
@@ -66,15 +80,15 @@ class MujocoBackend(RolloutBackend):
         return last[:, self._qpos_slice], last[:, self._qvel_slice]
 
     def loaded_rollout(self) -> Rollout:
-        state = self._state
-        times = state.time + self.timestep * np.arange(1, self.horizon_steps + 1)
+        time, _, _, qpos0, qvel0 = self._loaded
+        times = time + self.timestep * np.arange(1, self.horizon_steps + 1)
         return Rollout(
             qpos=self._as_torch(self._states[..., self._qpos_slice]),
             qvel=self._as_torch(self._states[..., self._qvel_slice]),
             targets=self._as_torch(self._controls),
             time=self._as_torch(times),
-            qpos0=self._as_torch(state.qpos),
-            qvel0=self._as_torch(state.qvel),
+            qpos0=self._as_torch(qpos0),
+            qvel0=self._as_torch(qvel0),
             dt=self.timestep,
         )
 

@@ -20,7 +20,7 @@ wp.config.log_level = wp.LOG_WARNING  # no init banner, no line per compiled mod
 import mujoco_warp as mjw  # noqa: E402, I001
 
 from rgb_warp import kernels  # noqa: E402
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState  # noqa: E402
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates  # noqa: E402
 
 # Overflows that make a world's physics wrong (solver iteration limits are not among them).
 BUFFER_OVERFLOWS = int(
@@ -49,6 +49,14 @@ def contact_capacity(model: mujoco.MjModel, margin: float = 2.0) -> tuple[int, i
     return nconmax, njmax
 
 
+def _state_fields(flat: torch.Tensor, sizes: dict[str, int], E: int) -> dict[str, torch.Tensor]:
+    """Views [E, size] of a flat state buffer laid out field by field, and the shared time [1] at its end."""
+    parts = torch.split(flat, [E * n for n in sizes.values()] + [1])
+    views = {name: part.view(E, n) for (name, n), part in zip(sizes.items(), parts)}
+    views["time"] = parts[-1]
+    return views
+
+
 def default_device() -> str:
     return "cuda:0" if torch.cuda.is_available() else "cpu"
 
@@ -67,10 +75,12 @@ class WarpBackend(RolloutBackend):
         use_graph: bool = True,
         solver_early_exit: bool = True,
         chunk_steps: int | None = None,
+        num_starts: int = 1,
     ):
-        """chunk_steps: the prior-in-the-loop mode's chunk length (a graph per chunk is captured too)."""
+        """chunk_steps: the prior-in-the-loop mode's chunk length (a graph per chunk is captured too);
+        num_starts: E start states (a batch of episodes), each broadcast to its N / E worlds."""
         device = device or default_device()
-        super().__init__(model, num_samples, horizon_steps, device)
+        super().__init__(model, num_samples, horizon_steps, device, num_starts)
         wp.init()
         self.wp_device = wp.get_device(f"cuda:{self.device.index or 0}" if self.device.type == "cuda" else "cpu")
         auto_con, auto_j = contact_capacity(model)
@@ -89,18 +99,20 @@ class WarpBackend(RolloutBackend):
             self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~quiet
             self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
         zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
-        # the start state lives in one flat device buffer, filled by one copy from one (pinned) host buffer
-        sizes = {"qpos": model.nq, "qvel": model.nv, "act": model.na, "warmstart": model.nv, "time": 1}
-        self._state_flat = zeros(sum(sizes.values()))
+        # the start states live in one flat device buffer (field by field, [E, size] each), filled by one copy
+        # from one (pinned) host buffer, or straight from device tensors
+        E = num_starts
+        sizes = {"qpos": model.nq, "qvel": model.nv, "act": model.na, "warmstart": model.nv}
+        self._state_flat = zeros(E * sum(sizes.values()) + 1)
         self._state_host = torch.zeros(self._state_flat.shape, pin_memory=self.device.type == "cuda")
-        self._state_src = dict(zip(sizes, torch.split(self._state_flat, list(sizes.values()))))
-        offsets = np.cumsum(list(sizes.values()))[:-1]
-        self._state_host_np = dict(zip(sizes, np.split(self._state_host.numpy(), offsets)))
+        self._state_src = _state_fields(self._state_flat, sizes, E)
+        self._state_host_views = _state_fields(self._state_host, sizes, E)
         self._state_copied = torch.cuda.Event() if self.device.type == "cuda" else None
         self._targets = zeros(N, T, model.nu)
         self._qpos = zeros(N, T, model.nq)
         self._qvel = zeros(N, T, model.nv)
         self._wp = {k: wp.from_torch(v) for k, v in self._state_src.items()}
+        self._per_rollout = lambda x: x[0] if E == 1 else x.repeat_interleave(self.group, dim=0)
         self._wp_targets = wp.from_torch(self._targets)
         self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
         self._overflow = wp.to_torch(self.d.overflow)
@@ -120,8 +132,8 @@ class WarpBackend(RolloutBackend):
         if start == 0:
             src = self._wp
             wp.launch(kernels.broadcast_state, dim=N, inputs=[src["qpos"], src["qvel"], src["act"],
-                      src["warmstart"], src["time"], self.d.qpos, self.d.qvel, self.d.act, self.d.qacc_warmstart,
-                      self.d.time, self.d.overflow])
+                      src["warmstart"], src["time"], self.group, self.d.qpos, self.d.qvel, self.d.act,
+                      self.d.qacc_warmstart, self.d.time, self.d.overflow])
         width = max(self.model.nq, self.model.nv)
         for t in range(start, stop):
             wp.launch(kernels.write_ctrl, dim=(N, nu), inputs=[self._wp_targets, t, self.d.ctrl])
@@ -192,11 +204,24 @@ class WarpBackend(RolloutBackend):
     def load_state(self, state: SimState) -> None:
         """Copy the plan's start state to the device (the only host->device transfer of a plan)."""
         state.validate()
+        self.load_states(StartStates.of(state))
+
+    def load_states(self, states: StartStates) -> None:
+        """E start states: host arrays go through the pinned buffer in one copy, device tensors straight into
+        the device buffer (no host sync)."""
+        self._check_states(states)
+        fields = {"qpos": states.qpos, "qvel": states.qvel, "act": states.act, "warmstart": states.qacc_warmstart}
+        if all(isinstance(x, torch.Tensor) and x.device == self.device for x in fields.values()):
+            for name, x in fields.items():
+                self._state_src[name].copy_(x)
+            self._state_src["time"].fill_(states.time)
+            return
         if self._state_copied is not None:
             self._state_copied.synchronize()  # the last upload has read the host buffer (normally long since)
-        host = self._state_host_np
-        host["qpos"][:], host["qvel"][:], host["act"][:] = state.qpos, state.qvel, state.act
-        host["warmstart"][:], host["time"][:] = state.qacc_warmstart, state.time
+        host = self._state_host_views
+        for name, x in fields.items():
+            host[name].copy_(torch.as_tensor(x))
+        host["time"].fill_(states.time)
         self._state_flat.copy_(self._state_host, non_blocking=True)
         if self._state_copied is not None:
             self._state_copied.record()
@@ -221,8 +246,8 @@ class WarpBackend(RolloutBackend):
             qvel=self._qvel,
             targets=self._targets,
             time=src["time"] + self._time_offsets,
-            qpos0=src["qpos"],
-            qvel0=src["qvel"],
+            qpos0=self._per_rollout(src["qpos"]),
+            qvel0=self._per_rollout(src["qvel"]),
             overflow=(self._overflow & BUFFER_OVERFLOWS) != 0,
             dt=self.timestep,
         )

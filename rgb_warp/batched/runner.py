@@ -1,0 +1,262 @@
+"""The batched synchronous runner: E closed-loop episodes stepped together.
+
+Per physics step (all episodes share the clock, so when the prior steps and when a plan is due are decided once,
+on the host, exactly as SyncRGB decides them): the prior, batched over E on the planner's device, at its 50 Hz
+steps; a plan for all E episodes at once when due (one rollout batch of E x N worlds from E start states, costs
+[E, N], weights and knot updates per episode, each episode its own noise stream); the executed target of each
+episode (its latest plan's refined target shifted by how far its prior's target moved, as RGBController.apply);
+one physics step of the E worlds. Trajectories and fall flags stay on the device until the end.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from rgb_warp.batched.worlds import ENGINES, MujocoWorlds, WarpWorlds
+from rgb_warp.controllers.rgb import RGBStats
+from rgb_warp.controllers.sync import REPLAN_RATE
+from rgb_warp.costs import CostTerm, TaskCost
+from rgb_warp.factory import Setup, make_backend
+from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
+from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
+from rgb_warp.prior import POLICY_DT, GaitClock
+from rgb_warp.rollout_prior import RolloutPrior
+from rgb_warp.schedules import PerEpisode
+from rgb_warp.tasks import Task
+
+
+@dataclass(frozen=True)
+class Episode:
+    task: Task
+    seed: int = 0
+    joint_noise: float = 0.02  # the seeded start's joint-angle noise [rad] (run_episode's default)
+
+
+@dataclass
+class EpisodeResult:
+    """One episode of a batch: its trajectory and what metrics.planner_metrics reads of a controller."""
+
+    trajectory: Trajectory
+    stats: RGBStats = field(default_factory=RGBStats)
+    planner: PlannerStats | None = None
+    backend: str = ""
+    graph_mode: str = ""
+    batch_size: int = 1
+
+    def planner_stats(self) -> PlannerStats:
+        return self.planner or PlannerStats()
+
+
+def cost_signature(task: Task) -> tuple:
+    """What episodes of one batch must share: each term's name, weight, terminal flag and which parameters it
+    sets (their values may differ per episode)."""
+    return tuple((t.name, t.weight, t.terminal, tuple(sorted(t.params))) for t in task.cost().terms)
+
+
+def batched_cost(tasks: Sequence[Task], num_samples: int) -> TaskCost:
+    """One TaskCost for a batch: a parameter that differs between episodes becomes PerEpisode."""
+    signatures = {cost_signature(t) for t in tasks}
+    if len(signatures) > 1:
+        raise ValueError(f"episodes of one batch must have the same cost terms, weights and parameter names; got "
+                         f"{sorted(signatures)}")
+    costs = [t.cost() for t in tasks]
+    terms = []
+    for k, term in enumerate(costs[0].terms):
+        params = {}
+        for name, value in term.params.items():
+            values = [c.terms[k].params[name] for c in costs]
+            params[name] = value if all(v == value for v in values) else PerEpisode(values, num_samples)
+        terms.append(CostTerm(term.name, term.weight, params, term.terminal))
+    return TaskCost(terms)
+
+
+def _prior_tables(tasks: Sequence[Task], policy_steps: int, dt: float, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """Commands [K, E, 3] and gait phases [K, E, 2] of every policy step (the clock depends on the commands
+    only): RLController's schedule, precomputed."""
+    times = np.arange(policy_steps) * int(round(POLICY_DT / dt)) * dt
+    commands = np.zeros((policy_steps, len(tasks), 3))
+    phases = np.zeros((policy_steps, len(tasks), 2))
+    for e, task in enumerate(tasks):
+        clock = GaitClock()
+        for k in range(policy_steps):
+            commands[k, e] = task.command(times[k])
+            phases[k, e] = clock.update(commands[k, e])
+    on = lambda x: torch.as_tensor(x, dtype=torch.float32, device=device)
+    return on(commands), on(phases)
+
+
+def _make_worlds(engine: str, setup: Setup, episodes: Sequence[Episode], device):
+    starts = [perturbed_start(setup.world, ep.seed, ep.joint_noise) for ep in episodes]
+    pushes = [ep.task.pushes for ep in episodes]
+    if engine == "mujoco":
+        return MujocoWorlds(setup.world, starts, pushes), starts
+    return WarpWorlds(setup.world, starts, pushes, device), starts
+
+
+def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
+              backend: str = "mujoco", engine: str | None = None, device: str | None = None,
+              replan_rate: float = REPLAN_RATE, warm_start: bool = True, progress=None) -> list[EpisodeResult]:
+    """Run the episodes together (sync mode) with pure RL (``kind`` 'rl') or RGB; one EpisodeResult each.
+
+    engine: the worlds' physics, 'mujoco' (host) or 'warp' (default: warp when the planner backend is warp on a
+    GPU, else mujoco). The episodes must share a duration and cost structure (batched_cost); planner.seed is
+    replaced by each episode's seed. The prior-in-the-loop mode is not batched."""
+    episodes = list(episodes)
+    if not episodes:
+        raise ValueError("run_batch needs at least one episode")
+    if kind not in ("rl", "rgb"):
+        raise ValueError(f"unknown controller {kind!r}; choose 'rl' or 'rgb'")
+    durations = {ep.task.duration for ep in episodes}
+    if len(durations) > 1:
+        raise ValueError(f"episodes of one batch must share a duration, got {sorted(durations)}")
+    config = planner or MPPIConfig()
+    if config.prior_in_loop:
+        raise ValueError("the batched runner does not run the prior-in-the-loop mode; run those episodes one by "
+                         "one (scripts/evaluate.py --engine episodes)")
+    if not replan_rate > 0:
+        raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
+    device = torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu"))
+    engine = engine or ("warp" if backend == "warp" and device.type == "cuda" else "mujoco")
+    if engine not in ENGINES:
+        raise ValueError(f"unknown world engine {engine!r}; choose from {ENGINES}")
+    if backend == "mujoco" and device.type != "cpu":
+        raise ValueError("the mujoco backend plans on the CPU; use backend 'warp' for a GPU")
+    tasks = [ep.task for ep in episodes]
+    E, dt = len(episodes), float(setup.world.opt.timestep)
+    steps = int(round(durations.pop() / dt))
+    decimation = int(round(POLICY_DT / dt))
+    worlds, starts = _make_worlds(engine, setup, episodes, device)
+    commands, phases = _prior_tables(tasks, math.ceil(steps / decimation), dt, device)
+    prior = RolloutPrior(setup.policy, setup.info.q_default, E, device)
+    active = kind == "rgb" and not tasks[0].cost().empty
+    mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
+    if mppi is not None:
+        mppi.reset(np.stack([s.qpos for s in starts]))
+    loop = _Loop(worlds, prior, mppi, commands, phases, dt, decimation, 1.0 / replan_rate, warm_start, E, device)
+    wall = time.perf_counter()
+    loop.run(steps, progress)
+    wall = time.perf_counter() - wall
+    return loop.results(wall, backend if mppi is not None else "", mppi.graph_mode if mppi is not None else "")
+
+
+def _batch_planner(setup: Setup, tasks, config: MPPIConfig, backend: str, device, seeds) -> KnotMPPI:
+    E = len(tasks)
+    rollouts = make_backend(backend, setup.planner_model, config, device=str(device), num_starts=E)
+    return KnotMPPI(config, rollouts, setup.info.joint_names, torch.tensor(setup.info.joint_range),
+                    batched_cost(tasks, config.num_samples), setup.gains(), seeds=seeds)
+
+
+class _Loop:
+    """The batch's control loop (one instance per run_batch)."""
+
+    def __init__(self, worlds, prior, planner, commands, phases, dt, decimation, replan_period, warm_start, E,
+                 device):
+        self.worlds, self.prior, self.planner = worlds, prior, planner
+        self.commands, self.phases = commands, phases
+        self.dt, self.decimation, self.replan_period, self.warm_start = dt, decimation, replan_period, warm_start
+        self.E, self.device = E, device
+        self.alive = torch.ones(E, dtype=torch.bool, device=worlds.device)
+        self.fall_step = torch.full((E,), -1, dtype=torch.long, device=worlds.device)
+        self.plan_times: list[float] = []
+        self.plan_stats: list[torch.Tensor] = []  # [E, 5] per plan, on the device
+
+    def run(self, steps: int, progress) -> None:
+        E, nq = self.E, self.worlds.qpos.shape[1]
+        J = self.prior.num_joints
+        record = lambda *shape: torch.zeros(steps, E, *shape, dtype=self.worlds.qpos.dtype, device=self.worlds.device)
+        self.qpos, self.vel, self.q_des = record(nq), record(3), record(J)
+        self.time = np.zeros(steps)
+        t, generation, latest = 0.0, 0, None  # a seeded start is at t = 0 (run_episode's)
+        next_plan = t
+        for i in range(steps):
+            qpos, qvel = self.worlds.qpos, self.worlds.qvel
+            if i % self.decimation == 0:
+                k = i // self.decimation
+                q_rl = self.prior.targets(qpos.to(self.device, torch.float32), qvel.to(self.device, torch.float32),
+                                          self.commands[k], self.phases[k])
+                generation += 1
+            q_des = q_rl.double()
+            if self.planner is not None:
+                if latest is None or t + 1e-9 >= next_plan:
+                    latest = self._plan(t, q_rl, generation, k, latest)
+                    while next_plan <= t + 1e-9:
+                        next_plan += self.replan_period
+                q_des = self._apply(latest, t, q_rl)
+            self.time[i] = t
+            self.qpos[i], self.vel[i] = qpos, qvel[:, :3]
+            self.q_des[i] = q_des.to(self.q_des.device, self.q_des.dtype)
+            self.worlds.step(q_des.to(self.worlds.device), self.alive, t)
+            t += self.dt  # as mj_step advances data.time
+            fallen = self.alive & (self.worlds.qpos[:, 2] < FALL_HEIGHT)
+            self.fall_step = torch.where(fallen, i, self.fall_step)
+            self.alive = self.alive & ~fallen
+            if progress is not None:
+                progress(i + 1, steps)
+        self.worlds.check(self.alive)
+
+    def _plan(self, t: float, q_rl: torch.Tensor, generation: int, k: int, latest):
+        """Plans for all episodes from their worlds' states; the mean is each episode's previous plan shifted to
+        t while the prior's target holds (RGBController.mean_knots), else the prior's knots."""
+        H = self.planner.config.num_knots
+        prior_knots = q_rl[:, None].expand(-1, H, -1)
+        mean = prior_knots
+        if latest is not None and self.warm_start and latest.generation == generation:
+            mean = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
+        knots, _, stats = self.planner.plan_batch(self.worlds.start_states(t), mean.contiguous(),
+                                                  prior_knots.contiguous(), self.commands[k])
+        self.plan_times.append(t)
+        self.plan_stats.append(stats.clone())
+        table_steps = int(np.floor(self.planner.config.horizon / self.dt + 1e-9)) + 1
+        plan = _BatchPlan(t, knots.clone(), self.planner.knot_times_host.double().tolist(), q_rl.clone(),
+                          generation)
+        plan.table = plan.evaluate([k_ * self.dt for k_ in range(table_steps)], self.planner)
+        return plan
+
+    def _apply(self, plan, t: float, q_rl: torch.Tensor) -> torch.Tensor:
+        step = int(round((t - plan.t0) / self.dt))
+        if step >= plan.table.shape[1]:
+            return q_rl.double()  # older than its horizon: the prior acts alone
+        return plan.table[:, step].double() + (q_rl - plan.prior_target).double()
+
+    def results(self, wall: float, backend: str, graph_mode: str) -> list[EpisodeResult]:
+        fall_step = self.fall_step.cpu().numpy()
+        qpos, vel, q_des = (x.cpu().double().numpy() for x in (self.qpos, self.vel, self.q_des))
+        stats = torch.stack(self.plan_stats).cpu().numpy() if self.plan_stats else np.zeros((0, self.E, 5))
+        out = []
+        for e in range(self.E):
+            fell = fall_step[e] >= 0
+            n = fall_step[e] + 1 if fell else len(self.time)
+            traj = Trajectory(time=self.time[:n], qpos=qpos[:n, e], base_pos=qpos[:n, e, 0:3],
+                              base_quat=qpos[:n, e, 3:7], base_lin_vel=vel[:n, e], q_des=q_des[:n, e], fell=bool(fell),
+                              fall_time=float(self.time[n - 1] + self.dt) if fell else None, wall_time=wall,
+                              real_time_factor=len(self.time) * self.dt / wall, act_time=np.zeros(0))
+            result = EpisodeResult(traj, batch_size=self.E, backend=backend, graph_mode=graph_mode)
+            if self.planner is not None:
+                planned = [p for p, pt in enumerate(self.plan_times) if pt < self.time[n - 1] + 1e-9]
+                s = stats[planned, e]
+                result.stats = RGBStats(plan_times=[self.plan_times[p] for p in planned])
+                result.planner = PlannerStats(len(planned), int((s[:, 3] == 0).sum()), int(s[:, 1].sum()),
+                                              int(s[:, 2].sum()), s[:, 0].tolist(), s[:, 4].tolist())
+            out.append(result)
+        return out
+
+
+@dataclass
+class _BatchPlan:
+    t0: float
+    knots: torch.Tensor  # [E, H, J] refined
+    knot_times: list[float]
+    prior_target: torch.Tensor  # [E, J] the prior's target the plan refines
+    generation: int
+    table: torch.Tensor | None = None  # [E, steps, J] refined targets at t0 + k dt
+
+    def evaluate(self, times: list[float], planner: KnotMPPI) -> torch.Tensor:
+        """The refined knots' spline at times relative to t0: [E, len(times), J] (Plan._eval, batched)."""
+        W = _host_matrix(tuple(self.knot_times), tuple(round(x, 9) for x in times), planner.config.interpolation,
+                         self.knots.dtype).to(self.knots.device)
+        return torch.matmul(W, self.knots)

@@ -1,0 +1,190 @@
+"""E worlds of a batch of episodes, stepped together: plain MuJoCo on the host (the CPU engine, exactly the
+single-episode loop's physics) or MuJoCo Warp on the device (one graph per physics step, no host sync)."""
+from __future__ import annotations
+
+import contextlib
+import math
+
+import mujoco
+import numpy as np
+import torch
+
+from rgb_warp.backends.base import StartStates
+from rgb_warp.costs import base_yaw
+from rgb_warp.disturbances import Push, PushSchedule
+from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
+
+ENGINES = ("mujoco", "warp")
+
+
+class MujocoWorlds:
+    """E MjData stepped one after another with mj_step, each with its own pushes (PushSchedule, as the single
+    episode loop does); a fallen episode's world is no longer stepped."""
+
+    name = "mujoco"
+
+    def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]]):
+        self.model = model
+        self.datas = []
+        for start in starts:
+            data = mujoco.MjData(model)
+            mujoco.mj_copyData(data, model, start)
+            self.datas.append(data)
+        self.pushes = [PushSchedule(model, p, POLICY_DT, GAIT_PERIOD) for p in pushes]
+        self.device = torch.device("cpu")
+
+    @property
+    def qpos(self) -> torch.Tensor:
+        return torch.from_numpy(np.stack([d.qpos for d in self.datas]))  # [E, nq] float64
+
+    @property
+    def qvel(self) -> torch.Tensor:
+        return torch.from_numpy(np.stack([d.qvel for d in self.datas]))
+
+    def start_states(self, time: float) -> StartStates:
+        states = StartStates.from_datas(self.datas)
+        return StartStates(time, states.qpos, states.qvel, states.act, states.qacc_warmstart)
+
+    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float) -> None:
+        """One physics step of the live episodes (``t``: the batch's time; each world keeps its own)."""
+        ctrl = ctrl.cpu().numpy()
+        for e in np.flatnonzero(alive.cpu().numpy()):
+            data = self.datas[e]
+            data.ctrl[:] = ctrl[e]
+            self.pushes[e].apply(data)
+            mujoco.mj_step(self.model, data)
+            if not np.all(np.isfinite(data.qpos)):
+                raise FloatingPointError(f"episode {e} of the batch: the world simulation produced a non-finite "
+                                         f"state at t = {data.time:.3f} s")
+
+    def check(self, alive: torch.Tensor) -> None:
+        """(Non-finite states are refused as they happen.)"""
+
+
+class DevicePushes:
+    """The pushes of E episodes as device tensors: xfrc_applied [E, nbody, 6] at a time, the force turned into
+    the heading frame of each push's onset (PushSchedule's rule, without a host round trip)."""
+
+    def __init__(self, model: mujoco.MjModel, pushes: list[tuple[Push, ...]], device: torch.device):
+        E, P = len(pushes), max((len(p) for p in pushes), default=0)
+        start = np.full((E, P), math.inf)
+        stop = np.full((E, P), -math.inf)
+        force = np.zeros((E, P, 3))
+        body = np.zeros((E, P), dtype=np.int64)
+        for e, episode in enumerate(pushes):
+            schedule = PushSchedule(model, episode, POLICY_DT, GAIT_PERIOD)  # validates bodies, phases
+            for k, push in enumerate(episode):
+                start[e, k] = schedule.starts[k]
+                stop[e, k] = start[e, k] + push.duration
+                force[e, k], body[e, k] = push.force, schedule.bodies[k]
+        on = lambda x, dtype=torch.float32: torch.as_tensor(x, dtype=dtype, device=device)
+        self.start, self.stop, self.force, self.body = on(start, torch.float64), on(stop, torch.float64), on(force), \
+            on(body, torch.long)
+        self.onset_yaw = torch.full((E, P), math.nan, device=device)
+        self.xfrc = torch.zeros(E, model.nbody, 6, device=device)
+        self.num_pushes = P
+
+    def __call__(self, t: float, qpos: torch.Tensor) -> torch.Tensor | None:
+        if self.num_pushes == 0:
+            return None
+        active = (self.start <= t + 1e-9) & (t + 1e-9 < self.stop)  # [E, P]
+        yaw = base_yaw(qpos)[:, None].float()
+        self.onset_yaw = torch.where(active & torch.isnan(self.onset_yaw), yaw, self.onset_yaw)
+        c, s = torch.cos(self.onset_yaw), torch.sin(self.onset_yaw)
+        fx, fy, fz = self.force.unbind(-1)
+        world = torch.stack([c * fx - s * fy, s * fx + c * fy, fz], dim=-1) * active[..., None]
+        self.xfrc.zero_()
+        rows = torch.arange(len(qpos), device=qpos.device)
+        for k in range(self.num_pushes):
+            self.xfrc[rows, self.body[:, k], :3] += torch.nan_to_num(world[:, k])
+        return self.xfrc
+
+
+class WarpWorlds:
+    """E MuJoCo Warp worlds of the full model; each physics step one graph replay (CUDA, or Warp's CPU graph)."""
+
+    name = "warp"
+
+    def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]],
+                 device: str | None = None):
+        from rgb_warp.backends.warp import BUFFER_OVERFLOWS, contact_capacity, default_device, mjw, wp
+
+        self.device = torch.device(device or default_device())
+        self.wp_device = wp.get_device(f"cuda:{self.device.index or 0}" if self.device.type == "cuda" else "cpu")
+        E = len(starts)
+        nconmax, njmax = contact_capacity(model)
+        with wp.ScopedDevice(self.wp_device):
+            self.m = mjw.put_model(model)
+            self.d = mjw.make_data(model, nworld=E, nconmax=nconmax, njmax=njmax)
+        self._mjw, self._wp = mjw, wp
+        view = lambda name: wp.to_torch(getattr(self.d, name))
+        self._qpos, self._qvel, self._ctrl = view("qpos"), view("qvel"), view("ctrl")
+        self._xfrc, self._overflow = view("xfrc_applied"), view("overflow")
+        self._act, self._warmstart, self._time = view("act"), view("qacc_warmstart"), view("time")
+        rows = lambda name: torch.as_tensor(np.stack([getattr(s, name) for s in starts]), dtype=torch.float32,
+                                            device=self.device)
+        with torch.no_grad():
+            for dst, name in ((self._qpos, "qpos"), (self._qvel, "qvel"), (self._act, "act"),
+                              (self._warmstart, "qacc_warmstart"), (self._ctrl, "ctrl")):
+                dst.copy_(rows(name))
+            self._time.fill_(float(starts[0].time))
+        with wp.ScopedDevice(self.wp_device):
+            mjw.forward(self.m, self.d)
+        self._frozen_qpos = self._qpos.clone()
+        self._pushes = DevicePushes(model, pushes, self.device)
+        self._overflow_mask = BUFFER_OVERFLOWS
+        self.overflowed = torch.zeros(E, dtype=torch.bool, device=self.device)
+        self.nonfinite = torch.zeros(E, dtype=torch.bool, device=self.device)
+        self._graph = self._capture()
+
+    def _capture(self):
+        wp = self._wp
+        with wp.ScopedDevice(self.wp_device):
+            self._mjw.step(self.m, self.d)  # compile and warm up outside the capture; then back to the start
+            wp.synchronize_device(self.wp_device)
+            try:
+                with wp.ScopedCapture(device=self.wp_device) as capture:
+                    self._mjw.step(self.m, self.d)
+                return capture.graph
+            except Exception:  # eager steps are slower, never wrong
+                return None
+
+    @property
+    def qpos(self) -> torch.Tensor:
+        return self._qpos
+
+    @property
+    def qvel(self) -> torch.Tensor:
+        return self._qvel
+
+    def start_states(self, time: float) -> StartStates:
+        return StartStates(time, self._qpos, self._qvel, self._act, self._warmstart)
+
+    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float) -> None:
+        self._ctrl.copy_(ctrl)
+        xfrc = self._pushes(t, self._qpos)
+        if xfrc is not None:
+            self._xfrc.copy_(xfrc)
+        stream = self._wp.stream_from_torch(torch.cuda.current_stream(self.device)) \
+            if self.device.type == "cuda" else None
+        scoped_stream = self._wp.ScopedStream(stream) if stream else contextlib.nullcontext()
+        with self._wp.ScopedDevice(self.wp_device), scoped_stream:
+            if self._graph is not None:
+                self._wp.capture_launch(self._graph)
+            else:
+                self._mjw.step(self.m, self.d)
+        # a fallen episode's world stands still (its robot lies where it fell; its state stays finite)
+        self._qpos.copy_(torch.where(alive[:, None], self._qpos, self._frozen_qpos))
+        self._qvel.mul_(alive[:, None])
+        self._frozen_qpos.copy_(self._qpos)
+        self.nonfinite |= alive & ~torch.isfinite(self._qpos).all(1)
+        self.overflowed |= alive & ((self._overflow & self._overflow_mask) != 0)
+
+    def check(self, alive: torch.Tensor) -> None:
+        """Raise if a live episode's world went non-finite or overflowed its contact buffers (one host sync)."""
+        bad, over = self.nonfinite.nonzero().flatten().tolist(), self.overflowed.nonzero().flatten().tolist()
+        if bad:
+            raise FloatingPointError(f"episodes {bad} of the batch: the world simulation produced a non-finite state")
+        if over:
+            raise RuntimeError(f"episodes {over} of the batch: a world's contact/constraint buffer overflowed")
+
