@@ -54,8 +54,13 @@ class RolloutPrior:
     """The policy batched over N rollouts, with each rollout's own last action (device buffers, never
     reallocated: they may live in a CUDA graph)."""
 
-    def __init__(self, policy: Policy, q_default, num_samples: int, device: str | torch.device):
+    def __init__(self, policy: Policy, q_default, num_samples: int, device: str | torch.device,
+                 row_by_row: bool = False):
+        """row_by_row: one policy call per row, which rounds exactly as the world's single-robot prior does (a
+        batched CPU matrix product rounds differently, ~1e-6): a CPU batch of episodes then equals the episodes
+        run one by one, bit for bit."""
         self.device = torch.device(device)
+        self.row_by_row = row_by_row
         self.module = copy.deepcopy(policy.module).to(self.device).eval()
         self.q_default = torch.as_tensor(np.asarray(q_default), dtype=torch.float32, device=self.device)
         self.num_joints = policy.num_joints
@@ -79,7 +84,7 @@ class RolloutPrior:
         N = qpos.shape[0]
         obs = build_observation(qpos, qvel, self.last_action, command.expand(N, 3), phase.expand(N, 2),
                                 self.q_default)
-        action = self.module(obs)
+        action = torch.cat([self.module(row) for row in obs.split(1)]) if self.row_by_row else self.module(obs)
         self.last_action.copy_(action)
         return action_to_target(action, self.q_default)
 

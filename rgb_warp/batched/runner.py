@@ -132,7 +132,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     decimation = int(round(POLICY_DT / dt))
     worlds, starts = _make_worlds(engine, setup, episodes, device)
     commands, phases = _prior_tables(tasks, math.ceil(steps / decimation), dt, device)
-    prior = RolloutPrior(setup.policy, setup.info.q_default, E, device)
+    prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     active = kind == "rgb" and not tasks[0].cost().empty
     mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
     if mppi is not None:
@@ -259,4 +259,5 @@ class _BatchPlan:
         """The refined knots' spline at times relative to t0: [E, len(times), J] (Plan._eval, batched)."""
         W = _host_matrix(tuple(self.knot_times), tuple(round(x, 9) for x in times), planner.config.interpolation,
                          self.knots.dtype).to(self.knots.device)
-        return torch.matmul(W, self.knots)
+        E, H, J = self.knots.shape  # one 2-D product over all episodes, as Plan._eval's (the same rounding)
+        return (W @ self.knots.transpose(0, 1).reshape(H, E * J)).view(len(times), E, J).transpose(0, 1)
