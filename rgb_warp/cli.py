@@ -186,6 +186,26 @@ def run_one(setup: Setup, task: Task, kind: str, run: RunConfig, seed: int):
     return metrics, traj
 
 
+def run_seeds(setup: Setup, task: Task, kind: str, run: RunConfig) -> list[tuple[dict, object]]:
+    """(metrics, trajectory) of each seed: all seeds as one batch with the batched engine (sync), else one
+    episode after another."""
+    if run.loop.engine != "batched":
+        return [run_one(setup, task, kind, run, seed) for seed in run.seeds]
+    from rgb_warp.batched.runner import Episode, run_batch
+
+    steps = int(round(task.duration / setup.world.opt.timestep))
+    bar = tqdm(total=steps, desc=f"{task.name} {kind} seeds {list(run.seeds)}", unit="step", leave=False,
+               disable=not run.output.progress, mininterval=0.5)
+    try:
+        episodes = run_batch(setup, [Episode(task, seed, run.task.joint_noise) for seed in run.seeds], kind,
+                             run.planner, run.backend, replan_rate=run.loop.replan_rate,
+                             warm_start=run.loop.warm_start, progress=lambda i, n: bar.update(i - bar.n))
+    finally:
+        bar.close()
+    return [(episode_record(e.trajectory, task, e, controller=kind, seed=seed, policy=run.policy, mode="sync",
+                            **e.labels()), e.trajectory) for seed, e in zip(run.seeds, episodes)]
+
+
 def main(argv=None) -> int:
     run = parse_config(argv)
     if run.output.progress is None:
@@ -199,7 +219,8 @@ def main(argv=None) -> int:
     out = run.output.out or Path("results") / datetime.now().strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     p = run.planner
-    print(f"backend {run.backend}, mode {run.loop.mode}, policy {run.policy}, seeds {list(run.seeds)}, "
+    print(f"backend {run.backend}, mode {run.loop.mode}, engine {run.loop.engine}, policy {run.policy}, "
+          f"seeds {list(run.seeds)}, "
           f"N {p.num_samples}, horizon {p.horizon} s, knots {p.num_knots}, sigma {p.sigma}, lambda {p.temperature}"
           + (f", {run.loop.planner_threads} planner threads" if run.loop.mode == "async" else ""))
     print(f"planner model: {run.model.options()}")
@@ -210,8 +231,7 @@ def main(argv=None) -> int:
         columns, first_traj = {}, {}
         for kind in run.controllers():
             runs = []
-            for seed in run.seeds:
-                metrics, traj = run_one(setup, task, kind, run, seed)
+            for seed, (metrics, traj) in zip(run.seeds, run_seeds(setup, task, kind, run)):
                 runs.append(metrics)
                 if seed == run.seeds[0]:
                     first_traj[kind] = traj

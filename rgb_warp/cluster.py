@@ -4,13 +4,14 @@ Optional (`pip install -e ".[cluster]"`). Each episode is one task; an RGB episo
 of a GPU (Ray sets CUDA_VISIBLE_DEVICES for it: 1 runs one episode per GPU at a time, 0.25 four), a pure-RL one
 none; each asks Ray for ``cpus_per_episode`` cores (Ray counts them but does not pin: the plain-MuJoCo backend's
 thread pool still sizes itself from the process's affinity). Worker processes are reused, so each loads the robot
-and the policy once.
+and the policy once. With the batched engine each task is one batch of episodes (rgb_warp.suite.batches) and
+the GPU share is the batch's.
 """
 from __future__ import annotations
 
 import os
 
-from rgb_warp.suite import Case, _run_job
+from rgb_warp.suite import Case, _run_job, batches, run_batch_job
 
 _REMOTE = None
 
@@ -19,12 +20,21 @@ def _episode(job):
     import torch
 
     torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
-    return _run_job(job)
+    return [_run_job(job)]
+
+
+def _batch(job):
+    import torch
+
+    torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
+    return run_batch_job(*job)
 
 
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
-                  gpus_per_episode: float = 0.0, cpus_per_episode: float = 1.0, progress=None) -> list[dict]:
-    """Every case with pure RL and with RGB, as Ray tasks; results in the order of run_suite's."""
+                  gpus_per_episode: float = 0.0, cpus_per_episode: float = 1.0, progress=None,
+                  engine: str = "episodes", batch_size: int = 64) -> list[dict]:
+    """Every case with pure RL and with RGB, as Ray tasks (an episode each, or with engine 'batched' a batch
+    each); results in the order of run_suite's."""
     try:
         import ray
     except ImportError as exc:
@@ -38,17 +48,26 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
     if gpus_per_episode > 0 and resources.get("GPU", 0) < gpus_per_episode:
         raise RuntimeError(f"the Ray cluster has {resources.get('GPU', 0)} GPUs; an episode asks for "
                            f"{gpus_per_episode}")
-    episode = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
-    jobs = [(case, kind, planner_config, backend) for case in cases for kind in ("rl", "rgb")]
-    # the prior alone runs on the CPU: no GPU share for it
-    index = {(episode.options(num_gpus=0) if job[1] == "rl" else episode).remote(job): k
-             for k, job in enumerate(jobs)}
-    results: list[dict | None] = [None] * len(jobs)
-    pending = list(index)
+    if engine == "batched":
+        task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_batch)
+        jobs = [(kind, group, planner_config, backend) for kind, group in batches(cases, batch_size)]
+        kinds = [job[0] for job in jobs]
+    else:
+        task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
+        jobs = [(case, kind, planner_config, backend) for case in cases for kind in ("rl", "rgb")]
+        kinds = [job[1] for job in jobs]
+    # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
+    gpu_free = engine != "batched" or backend != "warp"
+    index = {(task.options(num_gpus=0) if kind == "rl" and gpu_free else task).remote(job): k
+             for k, (kind, job) in enumerate(zip(kinds, jobs))}
+    results: list[list[dict] | None] = [None] * len(jobs)
+    pending, finished = list(index), 0
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         k = index[done[0]]
         results[k] = ray.get(done[0])
-        if progress:
-            progress(sum(r is not None for r in results), len(jobs), results[k])
-    return results
+        for record in results[k]:
+            finished += 1
+            if progress:
+                progress(finished, 2 * len(cases), record)
+    return [record for records in results for record in records]

@@ -77,6 +77,9 @@ class LoopConfig:
                                         help="async mode: planners in their own threads (and CUDA streams); "
                                              "auto: 2 for the Warp backend on a GPU in async mode, else 1")
     warm_start: bool = option(True, help="start a plan from the previous one while the prior's target holds")
+    engine: str = option("auto", choices=("auto", "episodes", "batched"),
+                         help="sync mode: batched steps all seeds of a run together (rgb_warp.batched; not with "
+                              "--prior-in-loop); episodes: one after another; auto: batched with warp on a GPU")
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -85,6 +88,10 @@ class LoopConfig:
             raise ValueError(f"replan_rate must be > 0 Hz, got {self.replan_rate}")
         if self.planner_threads != "auto" and (not isinstance(self.planner_threads, int) or self.planner_threads < 1):
             raise ValueError(f"planner_threads must be 'auto' or >= 1, got {self.planner_threads!r}")
+        if self.engine not in ("auto", "episodes", "batched"):
+            raise ValueError(f"unknown engine {self.engine!r}; choose auto, episodes or batched")
+        if self.mode == "async" and self.engine == "batched":
+            raise ValueError("the batched engine is synchronous: use --mode sync (or --engine episodes)")
         if self.mode == "sync" and self.planner_threads not in ("auto", 1):
             raise ValueError(f"planner_threads {self.planner_threads} needs async mode (mode is sync)")
 
@@ -202,15 +209,21 @@ def resolve_loop(loop: LoopConfig, backend: str) -> LoopConfig:
     planners where they pay (an H100: one fast planner 250 Hz, two 450 Hz), else one (on a CPU the physics
     already uses every core)."""
     warp_on_gpu = backend == "warp" and torch.cuda.is_available()
-    mode = loop.mode if loop.mode != "auto" else ("async" if warp_on_gpu else "sync")
+    mode = loop.mode if loop.mode != "auto" else ("async" if warp_on_gpu and loop.engine != "batched" else "sync")
     threads = loop.planner_threads
     if threads == "auto":
         threads = 2 if mode == "async" and warp_on_gpu else 1
-    return replace(loop, mode=mode, planner_threads=threads)
+    engine = loop.engine if loop.engine != "auto" else ("batched" if mode == "sync" and warp_on_gpu else "episodes")
+    return replace(loop, mode=mode, planner_threads=threads, engine=engine)
 
 
 def resolve(run: RunConfig) -> RunConfig:
     """Every 'auto' replaced by what it means on this machine."""
     backend = resolve_backend(run.backend)
     model = replace(run.model, preset="fast") if run.model.preset == "auto" else run.model
-    return replace(run, backend=backend, loop=resolve_loop(run.loop, backend), model=model)
+    loop = resolve_loop(run.loop, backend)
+    if loop.engine == "batched" and run.planner.prior_in_loop:
+        if run.loop.engine == "batched":
+            raise ValueError("the batched engine does not run the prior-in-the-loop mode: use --engine episodes")
+        loop = replace(loop, engine="episodes")
+    return replace(run, backend=backend, loop=loop, model=model)

@@ -118,8 +118,13 @@ def _percentiles(prefix: str, values_ms: np.ndarray) -> dict:
 
 
 def planner_metrics(controller) -> dict:
-    """Planner figures of an RGB episode (empty for pure RL)."""
-    if not isinstance(controller, RGBController):
+    """Planner figures of an RGB episode (``controller``: an RGBController, or a batched episode's
+    EpisodeResult; empty for pure RL)."""
+    if isinstance(controller, RGBController):
+        backend, graph_mode = controller.planner.backend.name, controller.planner.graph_mode
+    elif getattr(controller, "planner", None) is not None:  # a batched episode's EpisodeResult
+        backend, graph_mode = controller.backend, controller.graph_mode
+    else:
         return {}
     s = controller.stats
     planner = controller.planner_stats()
@@ -147,6 +152,6 @@ def planner_metrics(controller) -> dict:
         "diverged_rollouts": planner.diverged_rollouts,
         "all_diverged_events": planner.all_diverged_events,
         "overflowed_rollouts": planner.overflowed_rollouts,
-        "backend": controller.planner.backend.name,
-        "graph_mode": controller.planner.graph_mode,
+        "backend": backend,
+        "graph_mode": graph_mode,
     }

@@ -127,8 +127,19 @@ def _run_job(job):
     return run_case(case, kind, config, backend, _SETUPS)
 
 
-def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None) -> list:
-    """Every case with pure RL and with RGB; returns the metrics of all episodes."""
+ENGINES = ("episodes", "batched")
+
+
+def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
+              engine: str = "episodes", batch_size: int = 64) -> list:
+    """Every case with pure RL and with RGB; returns the metrics of all episodes. engine 'batched': the cases
+    that can share a batch (prior, duration, cost structure) run batch_size at a time (rgb_warp.batched)."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
+    if engine == "batched":
+        if workers > 1:
+            raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
+        return run_suite_batched(cases, planner_config, backend, batch_size, progress)
     jobs = [(case, kind, planner_config, backend) for case in cases for kind in ("rl", "rgb")]
     if workers <= 1:
         results = []
@@ -147,6 +158,49 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
             results.append(result)
             if progress:
                 progress(len(results), len(jobs), result)
+    return results
+
+
+def batches(cases: list[Case], batch_size: int) -> list[tuple[str, list[Case]]]:
+    """(kind, cases) groups that can run as one batch each: same prior, duration and cost structure."""
+    from rgb_warp.batched.runner import cost_signature
+
+    groups: dict[tuple, list[Case]] = {}
+    for kind in ("rl", "rgb"):
+        for case in cases:
+            key = (kind, case.prior, case.task.duration, cost_signature(case.task) if kind == "rgb" else ())
+            groups.setdefault(key, []).append(case)
+    return [(key[0], group[i:i + batch_size]) for key, group in groups.items()
+            for i in range(0, len(group), batch_size)]
+
+
+def run_batch_job(kind: str, group: list[Case], planner_config, backend: str = "mujoco",
+                  setups: dict | None = None) -> list[dict]:
+    """One batch of ``batches``: the same records as run_case gives, with the batch's labels."""
+    from rgb_warp.batched.runner import Episode, run_batch
+
+    setups = _SETUPS if setups is None else setups
+    prior = group[0].prior
+    if prior not in setups:
+        setups[prior] = load_setup(prior, planner=PlannerModelConfig().options())
+    episodes = run_batch(setups[prior], [Episode(c.task, c.seed) for c in group], kind, planner_config, backend)
+    return [episode_record(episode.trajectory, case.task, episode, controller=kind, seed=case.seed,
+                           policy=case.prior, push=case.push, mode="sync", **episode.labels())
+            for case, episode in zip(group, episodes)]
+
+
+def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
+                      progress=None) -> list:
+    """The suite's episodes in batches (rgb_warp.batched.run_batch)."""
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    jobs = batches(cases, batch_size)
+    total, results = sum(len(group) for _, group in jobs), []
+    for kind, group in jobs:
+        for record in run_batch_job(kind, group, planner_config, backend):
+            results.append(record)
+            if progress:
+                progress(len(results), total, record)
     return results
 
 

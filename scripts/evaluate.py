@@ -3,7 +3,8 @@
 
     python scripts/evaluate.py --suite robust              # CPU default grid, 5 seeds
     python scripts/evaluate.py --suite full --workers 8    # the full grid
-    python scripts/evaluate.py --suite full --backend warp --ray   # on Ray: one episode per GPU at a time
+    python scripts/evaluate.py --suite full --backend warp         # on a GPU: batches of episodes (--engine)
+    python scripts/evaluate.py --suite full --backend warp --ray   # on Ray: one batch per GPU at a time
 Writes <out>/suite.json (every episode and the per-cell verdicts), suite.md (the table) and suite.png (heat map).
 """
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
-from rgb_warp.suite import SUITES, heat_map, markdown_table, run_suite, verdicts
+from rgb_warp.suite import ENGINES, SUITES, heat_map, markdown_table, run_suite, verdicts
 
 
 def main(argv=None) -> int:
@@ -28,6 +29,10 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=positive(int), help="seeds per cell (default 5; the smoke suite has one)")
     p.add_argument("--backend", default="mujoco", choices=["mujoco", "warp"])
     p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
+    p.add_argument("--engine", default="auto", choices=["auto", *ENGINES],
+                   help="batched: episodes stepped together (rgb_warp.batched; sync, paper's mode); episodes: one "
+                        "at a time; auto: batched with --backend warp on a GPU (not with --prior-in-loop)")
+    p.add_argument("--batch-size", type=positive(int), default=64, help="episodes per batch (batched engine)")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
@@ -41,6 +46,16 @@ def main(argv=None) -> int:
         planner = from_args(MPPIConfig, args, "planner.")
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
+    engine = args.engine
+    if engine == "auto":
+        import torch
+
+        gpu = args.backend == "warp" and torch.cuda.is_available()
+        engine = "batched" if gpu and not planner.prior_in_loop and args.workers == 1 else "episodes"
+    if engine == "batched" and planner.prior_in_loop:
+        p.error("--engine batched: the prior-in-the-loop mode runs episode by episode (--engine episodes)")
+    if engine == "batched" and args.workers > 1:
+        p.error("--workers runs single episodes in processes; the batched engine runs one batch at a time")
     if args.suite == "smoke" and args.seeds is not None:
         p.error("--seeds: the smoke suite has one seed")
     cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
@@ -48,7 +63,8 @@ def main(argv=None) -> int:
         cases = [c for c in cases if c.prior in args.priors]
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    where = "on Ray" if args.ray else f"{args.workers} workers"
+    where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
+        (f" (batches of {args.batch_size})" if engine == "batched" else "")
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}", flush=True)
     start = time.perf_counter()
 
@@ -65,9 +81,10 @@ def main(argv=None) -> int:
             from rgb_warp.cluster import run_suite_ray
 
             gpus = args.gpus_per_episode if args.gpus_per_episode is not None else float(args.backend == "warp")
-            runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress)
+            runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress,
+                                 engine=engine, batch_size=args.batch_size)
         else:
-            runs = run_suite(cases, planner, args.backend, args.workers, progress)
+            runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size)
     finally:
         partial.close()
     rows = verdicts(cases, runs)
@@ -77,7 +94,8 @@ def main(argv=None) -> int:
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),
-                                                "backend": args.backend, "cells": rows, "runs": runs}, indent=1,
+                                                "backend": args.backend, "engine": engine, "cells": rows,
+                                                "runs": runs}, indent=1,
                                                default=str))
     heat_map(rows, out / "suite.png")
     print(f"results in {out.resolve()}")

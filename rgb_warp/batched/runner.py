@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from rgb_warp.batched.worlds import ENGINES, MujocoWorlds, WarpWorlds
+from rgb_warp.batched.worlds import WORLDS, MujocoWorlds, WarpWorlds
 from rgb_warp.controllers.rgb import RGBStats
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
@@ -47,9 +47,14 @@ class EpisodeResult:
     backend: str = ""
     graph_mode: str = ""
     batch_size: int = 1
+    world: str = "mujoco"
 
     def planner_stats(self) -> PlannerStats:
         return self.planner or PlannerStats()
+
+    def labels(self) -> dict:
+        """What a record of this episode says about how it ran."""
+        return {"engine": "batched", "batch_size": self.batch_size, "world": self.world}
 
 
 def cost_signature(task: Task) -> tuple:
@@ -90,20 +95,20 @@ def _prior_tables(tasks: Sequence[Task], policy_steps: int, dt: float, device) -
     return on(commands), on(phases)
 
 
-def _make_worlds(engine: str, setup: Setup, episodes: Sequence[Episode], device):
+def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
     starts = [perturbed_start(setup.world, ep.seed, ep.joint_noise) for ep in episodes]
     pushes = [ep.task.pushes for ep in episodes]
-    if engine == "mujoco":
+    if world == "mujoco":
         return MujocoWorlds(setup.world, starts, pushes), starts
     return WarpWorlds(setup.world, starts, pushes, device), starts
 
 
 def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
-              backend: str = "mujoco", engine: str | None = None, device: str | None = None,
+              backend: str = "mujoco", world: str | None = None, device: str | None = None,
               replan_rate: float = REPLAN_RATE, warm_start: bool = True, progress=None) -> list[EpisodeResult]:
     """Run the episodes together (sync mode) with pure RL (``kind`` 'rl') or RGB; one EpisodeResult each.
 
-    engine: the worlds' physics, 'mujoco' (host) or 'warp' (default: warp when the planner backend is warp on a
+    world: the worlds' physics, 'mujoco' (host) or 'warp' (default: warp when the planner backend is warp on a
     GPU, else mujoco). The episodes must share a duration and cost structure (batched_cost); planner.seed is
     replaced by each episode's seed. The prior-in-the-loop mode is not batched."""
     episodes = list(episodes)
@@ -121,16 +126,16 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     if not replan_rate > 0:
         raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
     device = torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu"))
-    engine = engine or ("warp" if backend == "warp" and device.type == "cuda" else "mujoco")
-    if engine not in ENGINES:
-        raise ValueError(f"unknown world engine {engine!r}; choose from {ENGINES}")
+    world = world or ("warp" if backend == "warp" and device.type == "cuda" else "mujoco")
+    if world not in WORLDS:
+        raise ValueError(f"unknown world engine {world!r}; choose from {WORLDS}")
     if backend == "mujoco" and device.type != "cpu":
         raise ValueError("the mujoco backend plans on the CPU; use backend 'warp' for a GPU")
     tasks = [ep.task for ep in episodes]
     E, dt = len(episodes), float(setup.world.opt.timestep)
     steps = int(round(durations.pop() / dt))
     decimation = int(round(POLICY_DT / dt))
-    worlds, starts = _make_worlds(engine, setup, episodes, device)
+    worlds, starts = _make_worlds(world, setup, episodes, device)
     commands, phases = _prior_tables(tasks, math.ceil(steps / decimation), dt, device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     active = kind == "rgb" and not tasks[0].cost().empty
@@ -163,6 +168,7 @@ class _Loop:
         self.alive = torch.ones(E, dtype=torch.bool, device=worlds.device)
         self.fall_step = torch.full((E,), -1, dtype=torch.long, device=worlds.device)
         self.plan_times: list[float] = []
+        self.plan_latencies: list[float] = []  # wall s of each batch plan (CPU only)
         self.plan_stats: list[torch.Tensor] = []  # [E, 5] per plan, on the device
 
     def run(self, steps: int, progress) -> None:
@@ -207,8 +213,11 @@ class _Loop:
         mean = prior_knots
         if latest is not None and self.warm_start and latest.generation == generation:
             mean = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
+        start = time.perf_counter()
         knots, _, stats = self.planner.plan_batch(self.worlds.start_states(t), mean.contiguous(),
                                                   prior_knots.contiguous(), self.commands[k])
+        if self.device.type == "cpu":  # a CPU plan is done when it returns (a GPU one would need a host sync)
+            self.plan_latencies.append(time.perf_counter() - start)
         self.plan_times.append(t)
         self.plan_stats.append(stats.clone())
         table_steps = int(np.floor(self.planner.config.horizon / self.dt + 1e-9)) + 1
@@ -235,11 +244,14 @@ class _Loop:
                               base_quat=qpos[:n, e, 3:7], base_lin_vel=vel[:n, e], q_des=q_des[:n, e], fell=bool(fell),
                               fall_time=float(self.time[n - 1] + self.dt) if fell else None, wall_time=wall,
                               real_time_factor=len(self.time) * self.dt / wall, act_time=np.zeros(0))
-            result = EpisodeResult(traj, batch_size=self.E, backend=backend, graph_mode=graph_mode)
+            result = EpisodeResult(traj, batch_size=self.E, backend=backend, graph_mode=graph_mode,
+                                   world=self.worlds.name)
             if self.planner is not None:
                 planned = [p for p, pt in enumerate(self.plan_times) if pt < self.time[n - 1] + 1e-9]
                 s = stats[planned, e]
-                result.stats = RGBStats(plan_times=[self.plan_times[p] for p in planned])
+                result.stats = RGBStats(plan_times=[self.plan_times[p] for p in planned],
+                                        plan_latencies=[self.plan_latencies[p] for p in planned
+                                                        if p < len(self.plan_latencies)])
                 result.planner = PlannerStats(len(planned), int((s[:, 3] == 0).sum()), int(s[:, 1].sum()),
                                               int(s[:, 2].sum()), s[:, 0].tolist(), s[:, 4].tolist())
             out.append(result)

@@ -14,7 +14,7 @@ from rgb_warp.costs import base_yaw
 from rgb_warp.disturbances import Push, PushSchedule
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 
-ENGINES = ("mujoco", "warp")
+WORLDS = ("mujoco", "warp")  # the worlds' physics engines
 
 
 class MujocoWorlds:

@@ -1,0 +1,128 @@
+"""The batched runner: E episodes stepped together equal the same episodes run one by one (bit for bit on the
+CPU), with their own seeds, pushes, command schedules and cost references; bad batches are refused."""
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from rgb_warp.batched.runner import Episode, batched_cost, run_batch
+from rgb_warp.batched.worlds import DevicePushes
+from rgb_warp.config import LoopConfig
+from rgb_warp.disturbances import Push, PushSchedule
+from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.loop import run_task
+from rgb_warp.metrics import episode_metrics
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
+from rgb_warp.robot import standing_state
+from rgb_warp.schedules import PerEpisode, PiecewiseLinear
+from rgb_warp.tasks import get_task, lane_change, turn
+
+CONFIG = MPPIConfig(num_samples=8)
+
+
+@pytest.fixture(scope="module")
+def fast_setup(assets):
+    return load_setup("fastsac", assets, planner=planner_options("fast"))
+
+
+def _one_by_one(setup, episodes, kind, config=CONFIG, backend="mujoco"):
+    runs = []
+    for ep in episodes:
+        controller = make_controller(setup, ep.task, kind, replace(config, seed=ep.seed), backend,
+                                     LoopConfig(mode="sync"))
+        runs.append(run_task(setup.world, controller, ep.task, seed=ep.seed))
+        controller.close()
+    return runs
+
+
+def _assert_same(single, batched):
+    assert (single.fell, single.fall_time) == (batched.fell, batched.fall_time)
+    np.testing.assert_array_equal(single.time, batched.time)
+    np.testing.assert_array_equal(single.qpos, batched.qpos)
+    np.testing.assert_array_equal(single.q_des, batched.q_des)
+    np.testing.assert_array_equal(single.base_lin_vel, batched.base_lin_vel)
+
+
+def test_a_batch_equals_its_episodes_run_one_by_one(fast_setup):
+    """Seeds, lane-change offsets (a per-episode y_des), pushes at a time and at a gait phase, and a fall."""
+    lane = lane_change(0.3, at=0.1, over=0.3, duration=0.8)
+    episodes = [Episode(lane, 0),
+                Episode(lane_change(-0.2, at=0.1, over=0.3, duration=0.8).with_(
+                    pushes=(Push.impulse(0.2, 80.0, "left"),)), 1),  # falls
+                Episode(lane.with_(pushes=(Push.impulse(0.3, 15.0, "right", phase=0.5),)), 2)]
+    single = _one_by_one(fast_setup, episodes, "rgb")
+    batch = run_batch(fast_setup, episodes, "rgb", CONFIG, "mujoco")
+    assert [s.fell for s in single] == [False, True, False]
+    for s, b in zip(single, batch):
+        _assert_same(s, b.trajectory)
+    assert batch[0].planner.plans == 224 and batch[1].planner.plans < batch[0].planner.plans
+    assert np.isfinite(batch[2].planner.ess).all() and batch[2].batch_size == 3
+
+
+def test_a_pure_rl_batch_follows_each_command_schedule(fast_setup):
+    episodes = [Episode(replace(turn(0.5, start=0.1, stop=0.3), duration=0.4), 3),
+                Episode(replace(turn(-0.5, start=0.1, stop=0.3), duration=0.4), 4)]
+    single = _one_by_one(fast_setup, episodes, "rl")
+    batch = run_batch(fast_setup, episodes, "rl")
+    for s, b in zip(single, batch):
+        _assert_same(s, b.trajectory)
+    assert batch[0].planner is None
+    yaws = [episode_metrics(b.trajectory, e.task)["final_yaw_deg"] for b, e in zip(batch, episodes)]
+    assert yaws[0] > 0 > yaws[1]
+
+
+def test_squat_batch_of_one_equals_the_sync_controller(fast_setup):
+    episode = Episode(replace(get_task("squat"), duration=0.3), 5)
+    _assert_same(_one_by_one(fast_setup, [episode], "rgb")[0],
+                 run_batch(fast_setup, [episode], "rgb", CONFIG)[0].trajectory)
+
+
+def test_per_episode_parameters_become_per_rollout_references():
+    a, b = PiecewiseLinear((0.0, 1.0), (0.0, 0.4)), PiecewiseLinear((0.0, 1.0), (0.0, -0.2))
+    t = torch.tensor([0.0, 0.5, 2.0])
+    values = PerEpisode([a, b, 0.1], group=2)(t)
+    expected = torch.stack([a(t), a(t), b(t), b(t), torch.full((3,), 0.1), torch.full((3,), 0.1)])
+    torch.testing.assert_close(values, expected)
+    cost = batched_cost([lane_change(0.3), lane_change(0.3)], 4)
+    assert not any(isinstance(v, PerEpisode) for term in cost.terms for v in term.params.values())
+    with pytest.raises(ValueError, match="share a reference's knot times"):
+        PerEpisode([a, PiecewiseLinear((0.0, 2.0), (0.0, 1.0))], 1)
+
+
+def test_device_pushes_match_the_host_pushes(model):
+    """The pushes of a GPU batch (device tensors) give the single-episode loop's xfrc_applied."""
+    pushes = [(Push.impulse(0.1, 30.0, "left"), Push.impulse(0.14, 20.0, "backward", body="torso_link")),
+              (), (Push.impulse(0.0, 10.0, "forward", phase=0.5),)]
+    datas = [standing_state(model) for _ in pushes]
+    for k, d in enumerate(datas):  # different headings: the force turns with the robot
+        yaw = 0.4 * k
+        d.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        mujoco.mj_forward(model, d)
+    host = [PushSchedule(model, p, POLICY_DT, GAIT_PERIOD) for p in pushes]
+    device = DevicePushes(model, pushes, torch.device("cpu"))
+    for t in np.arange(0.0, 0.8, 0.02):
+        for d, h in zip(datas, host):
+            d.time = t
+            h.apply(d)
+        qpos = torch.as_tensor(np.stack([d.qpos for d in datas]))
+        xfrc = device(float(t), qpos)
+        expected = np.stack([d.xfrc_applied if h.pushes else np.zeros_like(d.xfrc_applied)
+                             for d, h in zip(datas, host)])
+        np.testing.assert_allclose(xfrc.numpy(), expected, atol=1e-4)
+
+
+def test_bad_batches_are_refused(fast_setup):
+    walk = replace(get_task("straight_walk"), duration=0.2)
+    with pytest.raises(ValueError, match="share a duration"):
+        run_batch(fast_setup, [Episode(walk), Episode(replace(walk, duration=0.3))])
+    with pytest.raises(ValueError, match="same cost terms"):
+        run_batch(fast_setup, [Episode(walk), Episode(replace(get_task("squat"), duration=0.2))])
+    with pytest.raises(ValueError, match="prior-in-the-loop"):
+        run_batch(fast_setup, [Episode(walk)], planner=MPPIConfig(prior_in_loop=True, horizon=0.1))
+    with pytest.raises(ValueError, match="at least one episode"):
+        run_batch(fast_setup, [])
+    with pytest.raises(ValueError, match="world engine"):
+        run_batch(fast_setup, [Episode(walk)], world="bullet")
