@@ -52,6 +52,9 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     cl_robust) for v in "paper:-N 128" "cl_command:-N ${CL_N:-1024} $CL_COMMAND"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-240} python $REPO/scripts/evaluate.py --suite robust --backend warp --workers ${WORKERS:-6} ${v#*:} --out $OUT/robust_$name > $OUT/robust_$name.log 2>&1; echo "-- $v"; tail -16 $OUT/robust_$name.log; done ;;
     cl_min) timeout 120 python -m pytest -q -x -p no:cacheprovider -k "graphed_closed_loop or closed_loop_rollouts and cuda" $REPO/tests/test_warp_parity.py > $OUT/cl_min.log 2>&1; tail -2 $OUT/cl_min.log
       timeout 150 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --samples 128 1024 --horizons 0.3 --knots 3 --prior-in-loop --plans 20 --warmup 2 --json $OUT/prior_in_loop_h03.json >> $OUT/cl_min.log 2>&1; grep -E "^\| warp|Error" $OUT/cl_min.log ;;
+    batched_test) timeout 200 python -m pytest -q -x -p no:cacheprovider -k "cuda or graphed" $REPO/tests/test_batched.py $REPO/tests/test_warp_parity.py > $OUT/batched_test.log 2>&1; tail -3 $OUT/batched_test.log ;;
+    batched_bench) timeout ${BENCH_TIMEOUT:-420} python $REPO/scripts/benchmark_batched.py --sizes ${SIZES:-1 16 64 256} --sequential ${SEQ:-1} --warmup --json $OUT/batched_benchmark.json > $OUT/batched_bench.log 2>&1; grep -vE "^Warp|^environment" $OUT/batched_bench.log | tail -14 ;;
+    batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
     *) echo "unknown step $step" ;;
   esac
 done

@@ -126,3 +126,37 @@ def test_bad_batches_are_refused(fast_setup):
         run_batch(fast_setup, [])
     with pytest.raises(ValueError, match="world engine"):
         run_batch(fast_setup, [Episode(walk)], world="bullet")
+
+
+def test_a_warp_planner_batch_equals_its_episodes_with_the_warp_backend(fast_setup):
+    """MuJoCo Warp rollouts (Warp's CPU device here) from E start states: the E x N worlds are independent, so
+    a batch of two equals the two single-episode runs exactly."""
+    walk = replace(get_task("straight_walk"), duration=0.2)
+    episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.05, 20.0, "left"),)), 1)]
+    single = _one_by_one(fast_setup, episodes, "rgb", backend="warp")
+    for s, b in zip(single, run_batch(fast_setup, episodes, "rgb", CONFIG, "warp", world="mujoco")):
+        _assert_same(s, b.trajectory)
+
+
+def test_warp_worlds_follow_the_mujoco_worlds(fast_setup):
+    """The GPU engine's worlds (MuJoCo Warp, float32; Warp's CPU device here) against plain MuJoCo, pure RL with
+    a push: the same walk within the engines' difference (float32 vs float64, ~mm after 0.3 s)."""
+    walk = replace(get_task("straight_walk"), duration=0.3)
+    episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.1, 20.0, "left"),)), 1)]
+    host = run_batch(fast_setup, episodes, "rl", world="mujoco")
+    warp = run_batch(fast_setup, episodes, "rl", backend="warp", world="warp", device="cpu")
+    for h, w in zip(host, warp):
+        assert not w.trajectory.fell and w.world == "warp"
+        np.testing.assert_allclose(w.trajectory.qpos, h.trajectory.qpos, atol=0.02)
+    pushed_y = [r.trajectory.base_pos[-1, 1] - r.trajectory.base_pos[0, 1] for r in warp]
+    assert pushed_y[1] > pushed_y[0] + 0.01  # the push moved the second robot left
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+def test_cuda_batch_walks_with_the_plan_captured(fast_setup):
+    walk = replace(get_task("straight_walk"), duration=2.0)
+    results = run_batch(fast_setup, [Episode(walk, s) for s in range(4)], "rgb", MPPIConfig(), "warp")
+    assert {r.world for r in results} == {"warp"} and {r.graph_mode for r in results} == {"plan"}
+    for r in results:
+        m = episode_metrics(r.trajectory, walk)
+        assert not m["fell"] and m["lateral_rmse"] < 0.05 and m["heading_rmse_deg"] < 1.0

@@ -26,6 +26,21 @@ def test_run_warp_rl_prints_metrics_and_writes_json(tmp_path, capsys):
     assert "straight_walk/rl" in data["summary"]
 
 
+def test_seeds_run_as_one_batch_with_the_batched_engine(tmp_path):
+    """run_warp.py --engine batched: the seeds stepped together give the numbers of the seeds one by one."""
+    runs = {}
+    for engine in ("batched", "episodes"):
+        out = tmp_path / f"{engine}.json"
+        assert main(["--compare", "--experiment", "straight_walk", "--backend", "mujoco", "--mode", "sync", "-N", "8",
+                     "--duration", "0.2", "--seed", "0", "1", "--engine", engine, "--json", str(out), "--out",
+                     str(tmp_path), "--no-plots"]) == 0
+        runs[engine] = json.loads(out.read_text())["runs"]
+    assert [r.get("engine") for r in runs["batched"]] == ["batched"] * 4
+    for a, b in zip(runs["batched"], runs["episodes"]):
+        assert (a["controller"], a["seed"]) == (b["controller"], b["seed"])
+        assert a["lateral_rmse"] == b["lateral_rmse"] and a["heading_rmse_deg"] == b["heading_rmse_deg"]
+
+
 def test_compare_rgb_short(tmp_path, capsys):
     out = tmp_path / "c.json"
     assert main(["--compare", "--experiment", "squat", "--backend", "mujoco", "-N", "8", "--duration", "0.1",
@@ -50,6 +65,8 @@ def test_compare_rgb_short(tmp_path, capsys):
     (["--prior-in-loop"], "at least two policy periods"),
     (["--command-sigma", "0.3"], "needs prior_in_loop"),
     (["--prior-in-loop", "--horizon", "0.1", "--planner-dt", "0.003"], "divides the policy period"),
+    (["--engine", "batched", "--mode", "async"], "batched engine is synchronous"),
+    (["--engine", "batched", "--prior-in-loop", "--horizon", "0.1"], "does not run the prior-in-the-loop"),
 ])
 def test_invalid_options_refused_before_running(args, message):
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_warp.py"), *args],

@@ -35,3 +35,17 @@ def test_warp_episodes_need_a_gpu_share(local_ray):
         run_suite_ray(smoke(), MPPIConfig(num_samples=4), backend="warp")
     with pytest.raises(RuntimeError, match="has 0"):
         run_suite_ray(smoke(), MPPIConfig(num_samples=4), gpus_per_episode=1.0)
+
+
+@pytest.mark.slow
+def test_batched_suite_on_local_ray_equals_in_process(local_ray):
+    from rgb_warp.cluster import run_suite_ray
+
+    config = MPPIConfig(num_samples=4)
+    on_ray = run_suite_ray(smoke(), config, engine="batched")
+    here = run_suite(smoke(), config)
+    key = lambda r: (r["controller"], r["seed"])
+    assert sorted(map(key, on_ray)) == sorted(map(key, here)) and {r["engine"] for r in on_ray} == {"batched"}
+    for a in on_ray:
+        b = next(r for r in here if key(r) == key(a))
+        assert a["lateral_rmse"] == b["lateral_rmse"] and a["fell"] == b["fell"]  # bit for bit on the CPU

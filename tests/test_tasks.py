@@ -73,6 +73,9 @@ def test_rgb_with_pushes_and_suite_smallest_case(setup):
     rows = verdicts(smoke(), runs)
     assert len(rows) == 1 and rows[0]["episodes"] == 1 and "holds" in rows[0]
     assert runs[1]["plans"] > 100 and runs[1]["push"].startswith("left 10 N s")
+    batched = run_suite(smoke(), MPPIConfig(num_samples=8), engine="batched")  # the same episodes, batched
+    assert [(r["controller"], r["lateral_rmse"], r["plans"] if "plans" in r else None) for r in batched] == \
+        [(r["controller"], r["lateral_rmse"], r["plans"] if "plans" in r else None) for r in runs]
     rgb = make_controller(setup, get_task("slow_walk"), "rgb", MPPIConfig(num_samples=4, ess_target=0.25),
                      backend="mujoco")
     traj = run_episode(setup.world, rgb, 0.2, seed=0)
