@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
     p.add_argument("--engine", default="auto", choices=["auto", *ENGINES],
                    help="batched: episodes stepped together (rgb_warp.batched; sync, paper's mode); episodes: one "
-                        "at a time; auto: batched with --backend warp on a GPU (not with --prior-in-loop)")
+                        "at a time; auto: batched unless --prior-in-loop or --workers > 1")
     p.add_argument("--batch-size", type=positive(int), default=64, help="episodes per batch (batched engine)")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
@@ -47,11 +47,8 @@ def main(argv=None) -> int:
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
     engine = args.engine
-    if engine == "auto":
-        import torch
-
-        gpu = args.backend == "warp" and torch.cuda.is_available()
-        engine = "batched" if gpu and not planner.prior_in_loop and args.workers == 1 else "episodes"
+    if engine == "auto":  # on the CPU too: the same episodes bit for bit, 1.7x faster at 16 (README)
+        engine = "batched" if not planner.prior_in_loop and args.workers == 1 else "episodes"
     if engine == "batched" and planner.prior_in_loop:
         p.error("--engine batched: the prior-in-the-loop mode runs episode by episode (--engine episodes)")
     if engine == "batched" and args.workers > 1:
