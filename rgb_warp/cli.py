@@ -166,7 +166,8 @@ def parse_config(argv=None) -> RunConfig:
 
 def run_one(setup: Setup, task: Task, kind: str, run: RunConfig, seed: int):
     mode = run.loop.mode if kind == "rgb" else "sync"
-    controller = make_controller(setup, task, kind, replace(run.planner, seed=seed), run.backend, run.loop)
+    controller = make_controller(setup, task, kind, replace(run.planner, seed=seed), run.backend, run.loop,
+                                 run.recovery)
     steps = int(round(task.duration / setup.world.opt.timestep))
     bar = tqdm(total=steps, desc=f"{task.name} {kind} seed {seed}", unit="step", leave=False,
                disable=not run.output.progress, mininterval=0.5)
@@ -199,7 +200,8 @@ def run_seeds(setup: Setup, task: Task, kind: str, run: RunConfig) -> list[tuple
     try:
         episodes = run_batch(setup, [Episode(task, seed, run.task.joint_noise) for seed in run.seeds], kind,
                              run.planner, run.backend, replan_rate=run.loop.replan_rate,
-                             warm_start=run.loop.warm_start, progress=lambda i, n: bar.update(i - bar.n))
+                             warm_start=run.loop.warm_start, recovery=run.recovery,
+                             progress=lambda i, n: bar.update(i - bar.n))
     finally:
         bar.close()
     return [(episode_record(e.trajectory, task, e, controller=kind, seed=seed, policy=run.policy, mode="sync",

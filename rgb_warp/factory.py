@@ -12,6 +12,7 @@ from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, res
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
+from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
 from rgb_warp.rollout_prior import RolloutPrior, chunk_steps
 from rgb_warp.tasks import Task
@@ -81,8 +82,9 @@ def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "a
 
 
 def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | None = None, backend: str = "auto",
-                    loop: LoopConfig | None = None):
-    """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only)."""
+                    loop: LoopConfig | None = None, recovery: RecoveryConfig | None = None):
+    """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only), yielding
+    to the prior while the robot recovers from a push (``recovery``, default RecoveryConfig())."""
     prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep)
     if kind == "rl":
         return prior
@@ -93,8 +95,9 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     config = planner or MPPIConfig()
     active = not task.cost().empty
     if loop.mode == "sync":
-        return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start)
+        return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
+                       recovery)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]
-    return AsyncRGB(prior, planners, active, loop.warm_start)
+    return AsyncRGB(prior, planners, active, loop.warm_start, recovery)

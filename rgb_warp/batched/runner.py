@@ -25,6 +25,7 @@ from rgb_warp.factory import Setup, make_backend
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
 from rgb_warp.prior import POLICY_DT, GaitClock
+from rgb_warp.recovery import RecoveryConfig, RecoveryGate
 from rgb_warp.rollout_prior import RolloutPrior
 from rgb_warp.schedules import PerEpisode
 from rgb_warp.tasks import Task
@@ -105,12 +106,14 @@ def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
 
 def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
               backend: str = "mujoco", world: str | None = None, device: str | None = None,
-              replan_rate: float = REPLAN_RATE, warm_start: bool = True, progress=None) -> list[EpisodeResult]:
+              replan_rate: float = REPLAN_RATE, warm_start: bool = True, recovery: RecoveryConfig | None = None,
+              progress=None) -> list[EpisodeResult]:
     """Run the episodes together (sync mode) with pure RL (``kind`` 'rl') or RGB; one EpisodeResult each.
 
     world: the worlds' physics, 'mujoco' (host) or 'warp' (default: warp when the planner backend is warp on a
     GPU, else mujoco). The episodes must share a duration and cost structure (batched_cost); planner.seed is
-    replaced by each episode's seed. The prior-in-the-loop mode is not batched."""
+    replaced by each episode's seed; ``recovery``: as the RGB controllers' (rgb_warp.recovery). The
+    prior-in-the-loop mode is not batched."""
     episodes = list(episodes)
     if not episodes:
         raise ValueError("run_batch needs at least one episode")
@@ -142,7 +145,9 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
     if mppi is not None:
         mppi.reset(np.stack([s.qpos for s in starts]))
-    loop = _Loop(worlds, prior, mppi, commands, phases, dt, decimation, 1.0 / replan_rate, warm_start, E, device)
+    gate = RecoveryGate(recovery or RecoveryConfig(), dt)
+    loop = _Loop(worlds, prior, mppi, gate, commands, phases, dt, decimation, 1.0 / replan_rate, warm_start, E,
+                 device)
     wall = time.perf_counter()
     loop.run(steps, progress)
     wall = time.perf_counter() - wall
@@ -159,14 +164,15 @@ def _batch_planner(setup: Setup, tasks, config: MPPIConfig, backend: str, device
 class _Loop:
     """The batch's control loop (one instance per run_batch)."""
 
-    def __init__(self, worlds, prior, planner, commands, phases, dt, decimation, replan_period, warm_start, E,
+    def __init__(self, worlds, prior, planner, gate, commands, phases, dt, decimation, replan_period, warm_start, E,
                  device):
-        self.worlds, self.prior, self.planner = worlds, prior, planner
+        self.worlds, self.prior, self.planner, self.gate = worlds, prior, planner, gate
         self.commands, self.phases = commands, phases
         self.dt, self.decimation, self.replan_period, self.warm_start = dt, decimation, replan_period, warm_start
         self.E, self.device = E, device
         self.alive = torch.ones(E, dtype=torch.bool, device=worlds.device)
         self.fall_step = torch.full((E,), -1, dtype=torch.long, device=worlds.device)
+        self.recovery_steps = torch.zeros(E, dtype=torch.long, device=worlds.device)
         self.plan_times: list[float] = []
         self.plan_latencies: list[float] = []  # wall s of each batch plan (CPU only)
         self.plan_stats: list[torch.Tensor] = []  # [E, 5] per plan, on the device
@@ -188,11 +194,13 @@ class _Loop:
                 generation += 1
             q_des = q_rl.double()
             if self.planner is not None:
+                recovering = self.gate.update(t, qvel)
+                self.recovery_steps += recovering & self.alive
                 if latest is None or t + 1e-9 >= next_plan:
                     latest = self._plan(t, q_rl, generation, k, latest)
                     while next_plan <= t + 1e-9:
                         next_plan += self.replan_period
-                q_des = self._apply(latest, t, q_rl)
+                q_des = torch.where(recovering[:, None].to(self.device), q_des, self._apply(latest, t, q_rl))
             self.time[i] = t
             self.qpos[i], self.vel[i] = qpos, qvel[:, :3]
             self.q_des[i] = q_des.to(self.q_des.device, self.q_des.dtype)
@@ -233,7 +241,7 @@ class _Loop:
         return plan.table[:, step].double() + (q_rl - plan.prior_target).double()
 
     def results(self, wall: float, backend: str, graph_mode: str) -> list[EpisodeResult]:
-        fall_step = self.fall_step.cpu().numpy()
+        fall_step, recovery_steps = self.fall_step.cpu().numpy(), self.recovery_steps.cpu().numpy()
         qpos, vel, q_des = (x.cpu().double().numpy() for x in (self.qpos, self.vel, self.q_des))
         stats = torch.stack(self.plan_stats).cpu().numpy() if self.plan_stats else np.zeros((0, self.E, 5))
         out = []
@@ -251,7 +259,8 @@ class _Loop:
                 s = stats[planned, e]
                 result.stats = RGBStats(plan_times=[self.plan_times[p] for p in planned],
                                         plan_latencies=[self.plan_latencies[p] for p in planned
-                                                        if p < len(self.plan_latencies)])
+                                                        if p < len(self.plan_latencies)],
+                                        recovery_steps=int(recovery_steps[e]))
                 result.planner = PlannerStats(len(planned), int((s[:, 3] == 0).sum()), int(s[:, 1].sum()),
                                               int(s[:, 2].sum()), s[:, 0].tolist(), s[:, 4].tolist())
             out.append(result)

@@ -104,7 +104,8 @@ class AsyncRGB(RGBController):
             raise RuntimeError("the asynchronous planner thread failed") from self._error
         with self._cond:  # one plan per world step: the command offset and the targets from the same one
             latest = self._latest
-        self.set_command_offset(latest, data.time)
+        recovering = self.recovering(data)
+        self.set_command_offset(None if recovering else latest, data.time)
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
@@ -116,7 +117,7 @@ class AsyncRGB(RGBController):
                 self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
                                   self.prior.current_command, context)
                 self._cond.notify()
-        return self.apply(latest, data.time, q_rl)
+        return q_rl if recovering else self.apply(latest, data.time, q_rl)
 
     def end_episode(self) -> None:
         """Stop the planner threads and undo the process-wide settings (the world loop calls this)."""

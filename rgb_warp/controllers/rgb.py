@@ -13,6 +13,7 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
 from rgb_warp.prior import POLICY_DT
+from rgb_warp.recovery import RecoveryConfig, RecoveryGate
 from rgb_warp.rollout_prior import COMMAND_CHANNELS
 
 
@@ -24,6 +25,7 @@ class RGBStats:
     plan_latencies: list[float] = field(default_factory=list)  # wall seconds per plan (with its warm start)
     staleness: list[float] = field(default_factory=list)  # simulated age of the applied plan at each step
     stale_steps: int = 0  # steps on the prior alone because the latest plan was older than its horizon
+    recovery_steps: int = 0  # steps on the prior alone while the robot recovered from a disturbance
     # asynchronous mode only
     plan_done_wall: list[float] = field(default_factory=list)  # wall clock at each applied plan's completion
     planner_cycles: list[tuple[float, float, float]] = field(default_factory=list)  # (wait, plan, cycle) wall s
@@ -49,7 +51,8 @@ class RGBController:
     (Algorithm 1 of the paper keeps z-bar across planner iterations until the prior overwrites it).
     """
 
-    def __init__(self, prior: RLController, planners: list[KnotMPPI], active: bool, warm_start: bool = True):
+    def __init__(self, prior: RLController, planners: list[KnotMPPI], active: bool, warm_start: bool = True,
+                 recovery: RecoveryConfig | None = None):
         if not planners:
             raise ValueError("an RGB controller needs at least one planner")
         if len({p.device for p in planners}) != 1:
@@ -64,6 +67,7 @@ class RGBController:
             raise ValueError(f"the prior-in-the-loop mode needs a world timestep that divides the policy period "
                              f"{POLICY_DT} s; got {prior.physics_dt} s")
         self._table_steps = int(np.floor(self.horizon / self.physics_dt + 1e-9)) + 1
+        self.gate = RecoveryGate(recovery or RecoveryConfig(), self.physics_dt)
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
         self._warm: Plan | None = None  # the plan the next warm start shifts
@@ -78,6 +82,15 @@ class RGBController:
             planner.reset(data.qpos)
         self.stats = RGBStats()
         self._latest = self._warm = None
+        self.gate.reset()
+
+    def recovering(self, data: mujoco.MjData) -> bool:
+        """Whether the prior acts alone this step (rgb_warp.recovery); call once per world step."""
+        if not self.active:
+            return False
+        yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]))[0])
+        self.stats.recovery_steps += yielding
+        return yielding
 
     def planner_stats(self) -> PlannerStats:
         """The planners' statistics of this episode, merged."""

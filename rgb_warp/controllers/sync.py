@@ -17,10 +17,10 @@ class SyncRGB(RGBController):
     first of the prior's steps due)."""
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
-                 warm_start: bool = True):
+                 warm_start: bool = True, recovery=None):
         if not replan_rate > 0:
             raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
-        super().__init__(prior, [planner], active, warm_start)
+        super().__init__(prior, [planner], active, warm_start, recovery)
         self.replan_period = 1.0 / replan_rate
 
     def reset(self, data: mujoco.MjData) -> None:
@@ -28,7 +28,8 @@ class SyncRGB(RGBController):
         self.next_plan_time = float(data.time)
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
-        self.set_command_offset(self._latest, data.time)
+        recovering = self.recovering(data)
+        self.set_command_offset(None if recovering else self._latest, data.time)
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
@@ -41,4 +42,4 @@ class SyncRGB(RGBController):
             self._warm = self._latest.plan
             while self.next_plan_time <= data.time + 1e-9:
                 self.next_plan_time += self.replan_period
-        return self.apply(self._latest, data.time, q_rl)
+        return q_rl if recovering else self.apply(self._latest, data.time, q_rl)

@@ -1,0 +1,57 @@
+"""The planner yields to the prior while the robot recovers from a disturbance (the robustness rule "RGB is
+never worse than its prior").
+
+A push (or a stumble) shows as an abrupt change of the pelvis' horizontal velocity: it leaves its recent average by
+far more than the gait's own sway does (measured, both priors, walks at 0.5 and 1 m/s, standing, squat, lane
+changes: under 0.45 m/s; a 30 N s push: 1.4 m/s). A 20 ms planner cannot see where its correction leads then,
+and measured, its correction is what tips the robot over (60 N s to the left: RGB at the paper's settings tilted
+49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far off, and for ``hold``
+seconds after, the world executes the prior's target alone; the planner keeps planning and takes over again.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from rgb_warp.options import nonnegative, option, positive
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    speed: float = option(0.9, flags=("--recovery-speed",), parse=nonnegative,
+                          help="[m/s] the planner yields to the prior while the pelvis' horizontal velocity is this "
+                               "far from its recent average (a push); 0: never")
+    hold: float = option(0.5, flags=("--recovery-hold",), parse=nonnegative,
+                         help="[s] and for this long after")
+    time_constant: float = option(0.5, flags=("--recovery-average",), parse=positive(float),
+                                  help="[s] time constant of the velocity's running average")
+
+    def __post_init__(self):
+        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
+            raise ValueError(f"recovery speed and hold must be >= 0 and its time constant > 0, got {self}")
+
+
+class RecoveryGate:
+    """Per episode of a batch (E rows): ``update(t, qvel [E, nv])`` -> [E] bool, True where the prior acts alone.
+    Torch on the state's device; no host sync."""
+
+    def __init__(self, config: RecoveryConfig, dt: float):
+        self.config, self.dt = config, dt
+        self.average = self.until = None
+
+    def reset(self) -> None:
+        self.average = self.until = None
+
+    def update(self, t: float, qvel: torch.Tensor) -> torch.Tensor:
+        velocity = qvel[:, 0:2]
+        if self.average is None:  # the episode's first step
+            self.average = velocity.clone()
+            self.until = torch.full(velocity.shape[:1], -math.inf, dtype=velocity.dtype, device=velocity.device)
+        if self.config.speed <= 0:
+            return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
+        disturbed = torch.linalg.vector_norm(velocity - self.average, dim=1) > self.config.speed
+        self.until = torch.where(disturbed, t + self.config.hold, self.until)
+        self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
+        return t <= self.until + 1e-9
