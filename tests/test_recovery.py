@@ -1,0 +1,49 @@
+"""The recovery gate: the planner yields to the prior after a push, never on an undisturbed walk."""
+from dataclasses import replace
+
+import pytest
+import torch
+
+from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.disturbances import Push
+from rgb_warp.factory import load_setup, planner_options
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.recovery import RecoveryConfig, RecoveryGate
+from rgb_warp.tasks import get_task
+
+
+def test_gate_yields_for_hold_after_a_velocity_jump():
+    gate = RecoveryGate(RecoveryConfig(speed=0.9, hold=0.1, time_constant=0.5), dt=0.01)
+    qvel = torch.zeros(2, 35, dtype=torch.float64)
+    qvel[:, 0] = 0.7  # walking
+    flags = []
+    for k in range(60):
+        v = qvel.clone()
+        if 20 <= k < 25:
+            v[1, 1] = 1.5  # a push to the left on the second robot
+        flags.append(gate.update(k * 0.01, v))
+    flags = torch.stack(flags)
+    assert not flags[:, 0].any() and not flags[:20, 1].any()
+    assert flags[20:35, 1].all() and not flags[40:, 1].any()
+    assert not RecoveryGate(RecoveryConfig(speed=0.0), 0.01).update(0.0, qvel).any()  # 0: off
+    with pytest.raises(ValueError, match="time constant"):
+        RecoveryConfig(time_constant=0.0)
+
+
+@pytest.fixture(scope="module")
+def fast_setup(assets):
+    return load_setup("fastsac", assets, planner=planner_options("fast"))
+
+
+def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
+    """Seed 0, a 60 N s push to the left at 1 s: without the gate RGB (paper's mode) tips over, the prior alone
+    and RGB with the gate walk on; an undisturbed walk never yields."""
+    walk = replace(get_task("straight_walk"), duration=3.0)
+    pushed = Episode(walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),)), 0)
+    config = MPPIConfig(num_samples=32)
+    off = run_batch(fast_setup, [pushed], "rgb", config, recovery=RecoveryConfig(speed=0.0))[0]
+    on, calm = run_batch(fast_setup, [pushed, Episode(walk, 0)], "rgb", config)
+    rl = run_batch(fast_setup, [pushed], "rl")[0]
+    assert off.trajectory.fell and not rl.trajectory.fell
+    assert not on.trajectory.fell and on.stats.recovery_steps > 100
+    assert calm.stats.recovery_steps == 0 and not calm.trajectory.fell
