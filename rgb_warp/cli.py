@@ -47,6 +47,7 @@ TABLE_ROWS = [
     ("height_rmse", "height RMSE [m]", "{:.4f}"),
     ("height_max_err", "height max error [m]", "{:.4f}"),
     ("plans", "plans", "{}"),
+    ("recovery_steps", "steps on prior (recovering)", "{}"),
     ("plan_latency_ms_median", "plan latency median [ms]", "{:.1f}"),
     ("plan_latency_ms_p95", "plan latency p95 [ms]", "{:.1f}"),
     ("update_rate_hz_mean", "update rate mean [Hz]", "{:.0f}"),
