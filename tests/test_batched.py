@@ -140,14 +140,14 @@ def test_a_warp_planner_batch_equals_its_episodes_with_the_warp_backend(fast_set
 
 def test_warp_worlds_follow_the_mujoco_worlds(fast_setup):
     """The GPU engine's worlds (MuJoCo Warp, float32; Warp's CPU device here) against plain MuJoCo, pure RL with
-    a push: the same walk within the engines' difference (float32 vs float64, ~mm after 0.3 s)."""
+    a push: the same walk within the engines' difference (float32 vs float64: 0.2 mm after 0.3 s, 2 mm pushed)."""
     walk = replace(get_task("straight_walk"), duration=0.3)
     episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.1, 20.0, "left"),)), 1)]
     host = run_batch(fast_setup, episodes, "rl", world="mujoco")
     warp = run_batch(fast_setup, episodes, "rl", backend="warp", world="warp", device="cpu")
     for h, w in zip(host, warp):
         assert not w.trajectory.fell and w.world == "warp"
-        np.testing.assert_allclose(w.trajectory.qpos, h.trajectory.qpos, atol=0.02)
+        np.testing.assert_allclose(w.trajectory.qpos, h.trajectory.qpos, atol=5e-3)
     pushed_y = [r.trajectory.base_pos[-1, 1] - r.trajectory.base_pos[0, 1] for r in warp]
     assert pushed_y[1] > pushed_y[0] + 0.01  # the push moved the second robot left
 

@@ -121,6 +121,7 @@ class WarpWorlds:
         self._qpos, self._qvel, self._ctrl = view("qpos"), view("qvel"), view("ctrl")
         self._xfrc, self._overflow = view("xfrc_applied"), view("overflow")
         self._act, self._warmstart, self._time = view("act"), view("qacc_warmstart"), view("time")
+        self._graph = self._capture()  # before the start states go in: its warm-up step moves the worlds
         rows = lambda name: torch.as_tensor(np.stack([getattr(s, name) for s in starts]), dtype=torch.float32,
                                             device=self.device)
         with torch.no_grad():
@@ -128,19 +129,23 @@ class WarpWorlds:
                               (self._warmstart, "qacc_warmstart"), (self._ctrl, "ctrl")):
                 dst.copy_(rows(name))
             self._time.fill_(float(starts[0].time))
+            self._xfrc.zero_()
+            self._overflow.zero_()
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)  # the copies above ran on torch's stream, forward runs on Warp's
         with wp.ScopedDevice(self.wp_device):
             mjw.forward(self.m, self.d)
+            wp.synchronize_device(self.wp_device)
         self._frozen_qpos = self._qpos.clone()
         self._pushes = DevicePushes(model, pushes, self.device)
         self._overflow_mask = BUFFER_OVERFLOWS
         self.overflowed = torch.zeros(E, dtype=torch.bool, device=self.device)
         self.nonfinite = torch.zeros(E, dtype=torch.bool, device=self.device)
-        self._graph = self._capture()
 
     def _capture(self):
         wp = self._wp
         with wp.ScopedDevice(self.wp_device):
-            self._mjw.step(self.m, self.d)  # compile and warm up outside the capture; then back to the start
+            self._mjw.step(self.m, self.d)  # compile and warm up outside the capture
             wp.synchronize_device(self.wp_device)
             try:
                 with wp.ScopedCapture(device=self.wp_device) as capture:
