@@ -9,6 +9,7 @@ one physics step of the E worlds. Trajectories and fall flags stay on the device
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -267,6 +268,13 @@ class _Loop:
         return out
 
 
+@functools.lru_cache(maxsize=1024)
+def _device_matrix(knot_times: tuple, times: tuple, kind: str, dtype: torch.dtype, device: torch.device):
+    """Plan._eval's matrix on the plans' device, cached: the loop asks at a few offsets only, and a fresh
+    host->device copy per plan would wait for the GPU each time."""
+    return _host_matrix(knot_times, times, kind, dtype).to(device)
+
+
 @dataclass
 class _BatchPlan:
     t0: float
@@ -278,7 +286,7 @@ class _BatchPlan:
 
     def evaluate(self, times: list[float], planner: KnotMPPI) -> torch.Tensor:
         """The refined knots' spline at times relative to t0: [E, len(times), J] (Plan._eval, batched)."""
-        W = _host_matrix(tuple(self.knot_times), tuple(round(x, 9) for x in times), planner.config.interpolation,
-                         self.knots.dtype).to(self.knots.device)
+        W = _device_matrix(tuple(self.knot_times), tuple(round(x, 9) for x in times), planner.config.interpolation,
+                           self.knots.dtype, self.knots.device)
         E, H, J = self.knots.shape  # one 2-D product over all episodes, as Plan._eval's (the same rounding)
         return (W @ self.knots.transpose(0, 1).reshape(H, E * J)).view(len(times), E, J).transpose(0, 1)
