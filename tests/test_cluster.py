@@ -49,3 +49,19 @@ def test_batched_suite_on_local_ray_equals_in_process(local_ray):
     for a in on_ray:
         b = next(r for r in here if key(r) == key(a))
         assert a["lateral_rmse"] == b["lateral_rmse"] and a["fell"] == b["fell"]  # bit for bit on the CPU
+
+
+def test_sweep_settings_on_local_ray_equal_in_process(local_ray, capsys):
+    """scripts/sweep.py --ray: each setting a Ray task (its seeds one batch); the same lines as in-process."""
+    import json
+    import runpy
+    from pathlib import Path
+
+    sweep = runpy.run_path(str(Path(__file__).resolve().parent.parent / "scripts" / "sweep.py"))
+    args = ['"rl"', '{"num_samples": 4}', "--seed", "0", "1", "--duration", "0.2"]
+    outputs = []
+    for extra in (["--ray"], []):
+        assert sweep["main"](args + extra) == 0
+        outputs.append([json.loads(line) for line in capsys.readouterr().out.splitlines()])
+    strip = lambda lines: [{k: v for k, v in line.items() if k != "wall_s"} for line in lines]
+    assert strip(outputs[0]) == strip(outputs[1]) and len(outputs[0]) == 6  # 2 settings x (2 seeds + a mean)
