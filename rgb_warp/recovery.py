@@ -48,7 +48,8 @@ class RecoveryGate:
         velocity = qvel[:, 0:2]
         if self.average is None:  # the episode's first step
             self.average = velocity.clone()
-            self.until = torch.full(velocity.shape[:1], -math.inf, dtype=velocity.dtype, device=velocity.device)
+            # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
+            self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
         disturbed = torch.linalg.vector_norm(velocity - self.average, dim=1) > self.config.speed

@@ -146,7 +146,7 @@ def test_warp_worlds_follow_the_mujoco_worlds(fast_setup):
     host = run_batch(fast_setup, episodes, "rl", world="mujoco")
     warp = run_batch(fast_setup, episodes, "rl", backend="warp", world="warp", device="cpu")
     for h, w in zip(host, warp):
-        assert not w.trajectory.fell and w.world == "warp"
+        assert not w.trajectory.fell and w.world == "warp" and w.world_graph_mode == "step"
         np.testing.assert_allclose(w.trajectory.qpos, h.trajectory.qpos, atol=5e-3)
     pushed_y = [r.trajectory.base_pos[-1, 1] - r.trajectory.base_pos[0, 1] for r in warp]
     assert pushed_y[1] > pushed_y[0] + 0.01  # the push moved the second robot left

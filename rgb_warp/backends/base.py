@@ -11,6 +11,13 @@ import numpy as np
 import torch
 
 
+def with_index(device: torch.device) -> torch.device:
+    """'cuda' as the current CUDA device with its index ('cuda' != 'cuda:0' for torch, and tensors carry one)."""
+    if device.type == "cuda" and device.index is None:
+        return torch.device("cuda", torch.cuda.current_device())
+    return device
+
+
 @dataclass(frozen=True)
 class SimState:
     """The physics state a plan starts from (host copy of the world's state)."""
@@ -118,7 +125,7 @@ class RolloutBackend(ABC):
         self.model = model
         self.num_samples = num_samples
         self.horizon_steps = horizon_steps
-        self.device = torch.device(device)
+        self.device = with_index(torch.device(device))
         self.timestep = float(model.opt.timestep)
         self.num_starts = num_starts
 

@@ -31,6 +31,8 @@ BUFFER_OVERFLOWS = int(
     | mjw.OverflowType.CCD
     | mjw.OverflowType.NVMAX
 )
+# Solver iteration limits: hit on purpose by planner models with few iterations; not a wrong world (see WarpBackend)
+QUIET_OVERFLOWS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 # Warp's CPU graph replay is not thread-safe (two planner threads replaying at once segfaulted, warp-lang 1.19):
 # on the CPU device rollouts of all backends take turns; CUDA graphs launch concurrently.
 _CPU_LAUNCH_LOCK = threading.Lock()
@@ -95,8 +97,7 @@ class WarpBackend(RolloutBackend):
             # printf per world and step from inside the kernel (measured: N 8192 with 4 iterations 62 ms instead
             # of 36 ms; thousands of lines per async episode). The overflow bits are still set; they count as
             # solver limits, not as buffer overflows.
-            quiet = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
-            self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~quiet
+            self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~QUIET_OVERFLOWS
             self.d = mjw.make_data(model, nworld=N, nconmax=self.nconmax, njmax=self.njmax)
         zeros = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)
         # the start states live in one flat device buffer (field by field, [E, size] each), filled by one copy

@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from rgb_warp.backends.base import with_index
 from rgb_warp.batched.worlds import WORLDS, MujocoWorlds, WarpWorlds
+from rgb_warp.config import resolve_backend
 from rgb_warp.controllers.rgb import RGBStats
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
@@ -50,13 +52,15 @@ class EpisodeResult:
     graph_mode: str = ""
     batch_size: int = 1
     world: str = "mujoco"
+    world_graph_mode: str = "none"  # "step": the worlds replay one graph per physics step
 
     def planner_stats(self) -> PlannerStats:
         return self.planner or PlannerStats()
 
     def labels(self) -> dict:
         """What a record of this episode says about how it ran."""
-        return {"engine": "batched", "batch_size": self.batch_size, "world": self.world}
+        return {"engine": "batched", "batch_size": self.batch_size, "world": self.world,
+                "world_graph_mode": self.world_graph_mode}
 
 
 def cost_signature(task: Task) -> tuple:
@@ -129,7 +133,8 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
                          "one (scripts/evaluate.py --engine episodes)")
     if not replan_rate > 0:
         raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
-    device = torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu"))
+    backend = resolve_backend(backend)
+    device = with_index(torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu")))
     world = world or ("warp" if backend == "warp" and device.type == "cuda" else "mujoco")
     if world not in WORLDS:
         raise ValueError(f"unknown world engine {world!r}; choose from {WORLDS}")
@@ -254,7 +259,7 @@ class _Loop:
                               fall_time=float(self.time[n - 1] + self.dt) if fell else None, wall_time=wall,
                               real_time_factor=len(self.time) * self.dt / wall, act_time=np.zeros(0))
             result = EpisodeResult(traj, batch_size=self.E, backend=backend, graph_mode=graph_mode,
-                                   world=self.worlds.name)
+                                   world=self.worlds.name, world_graph_mode=self.worlds.graph_mode)
             if self.planner is not None:
                 planned = [p for p, pt in enumerate(self.plan_times) if pt < self.time[n - 1] + 1e-9]
                 s = stats[planned, e]

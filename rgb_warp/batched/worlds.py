@@ -3,7 +3,9 @@ single-episode loop's physics) or MuJoCo Warp on the device (one graph per physi
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
+import warnings
 
 import mujoco
 import numpy as np
@@ -22,6 +24,7 @@ class MujocoWorlds:
     episode loop does); a fallen episode's world is no longer stepped."""
 
     name = "mujoco"
+    graph_mode = "none"
 
     def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]]):
         self.model = model
@@ -82,6 +85,7 @@ class DevicePushes:
             on(body, torch.long)
         self.onset_yaw = torch.full((E, P), math.nan, device=device)
         self.xfrc = torch.zeros(E, model.nbody, 6, device=device)
+        self.rows = torch.arange(E, device=device)
         self.num_pushes = P
 
     def __call__(self, t: float, qpos: torch.Tensor) -> torch.Tensor | None:
@@ -94,9 +98,8 @@ class DevicePushes:
         fx, fy, fz = self.force.unbind(-1)
         world = torch.stack([c * fx - s * fy, s * fx + c * fy, fz], dim=-1) * active[..., None]
         self.xfrc.zero_()
-        rows = torch.arange(len(qpos), device=qpos.device)
         for k in range(self.num_pushes):
-            self.xfrc[rows, self.body[:, k], :3] += torch.nan_to_num(world[:, k])
+            self.xfrc[self.rows, self.body[:, k], :3] += torch.nan_to_num(world[:, k])
         return self.xfrc
 
 
@@ -107,16 +110,19 @@ class WarpWorlds:
 
     def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]],
                  device: str | None = None):
-        from rgb_warp.backends.warp import BUFFER_OVERFLOWS, contact_capacity, default_device, mjw, wp
+        from rgb_warp.backends.base import with_index
+        from rgb_warp.backends.warp import BUFFER_OVERFLOWS, QUIET_OVERFLOWS, contact_capacity, default_device, mjw, wp
 
-        self.device = torch.device(device or default_device())
+        self.device = with_index(torch.device(device or default_device()))
         self.wp_device = wp.get_device(f"cuda:{self.device.index or 0}" if self.device.type == "cuda" else "cpu")
         E = len(starts)
         nconmax, njmax = contact_capacity(model)
         with wp.ScopedDevice(self.wp_device):
             self.m = mjw.put_model(model)
+            self.m.opt.warn_overflow = int(self.m.opt.warn_overflow) & ~QUIET_OVERFLOWS  # (WarpBackend's reason)
             self.d = mjw.make_data(model, nworld=E, nconmax=nconmax, njmax=njmax)
         self._mjw, self._wp = mjw, wp
+        self._stream = None  # the Warp stream of torch's current stream, made once
         view = lambda name: wp.to_torch(getattr(self.d, name))
         self._qpos, self._qvel, self._ctrl = view("qpos"), view("qvel"), view("ctrl")
         self._xfrc, self._overflow = view("xfrc_applied"), view("overflow")
@@ -144,6 +150,7 @@ class WarpWorlds:
 
     def _capture(self):
         wp = self._wp
+        gc.collect()  # an unreachable older graph must not be freed during this capture
         with wp.ScopedDevice(self.wp_device):
             self._mjw.step(self.m, self.d)  # compile and warm up outside the capture
             wp.synchronize_device(self.wp_device)
@@ -151,8 +158,14 @@ class WarpWorlds:
                 with wp.ScopedCapture(device=self.wp_device) as capture:
                     self._mjw.step(self.m, self.d)
                 return capture.graph
-            except Exception:  # eager steps are slower, never wrong
+            except Exception as exc:  # eager steps are slower, never wrong
+                warnings.warn(f"MuJoCo Warp worlds: graph capture failed on {self.wp_device} ({exc}); stepping "
+                              f"eagerly (slower)", RuntimeWarning, stacklevel=2)
                 return None
+
+    @property
+    def graph_mode(self) -> str:
+        return "step" if self._graph is not None else "none"
 
     @property
     def qpos(self) -> torch.Tensor:
@@ -170,20 +183,28 @@ class WarpWorlds:
         xfrc = self._pushes(t, self._qpos)
         if xfrc is not None:
             self._xfrc.copy_(xfrc)
-        stream = self._wp.stream_from_torch(torch.cuda.current_stream(self.device)) \
-            if self.device.type == "cuda" else None
-        scoped_stream = self._wp.ScopedStream(stream) if stream else contextlib.nullcontext()
-        with self._wp.ScopedDevice(self.wp_device), scoped_stream:
+        with self._wp.ScopedDevice(self.wp_device), self._torch_stream():
             if self._graph is not None:
                 self._wp.capture_launch(self._graph)
             else:
                 self._mjw.step(self.m, self.d)
         # a fallen episode's world stands still (its robot lies where it fell; its state stays finite)
-        self._qpos.copy_(torch.where(alive[:, None], self._qpos, self._frozen_qpos))
-        self._qvel.mul_(alive[:, None])
+        still = alive[:, None]
+        self._qpos.copy_(torch.where(still, self._qpos, self._frozen_qpos))
+        self._qvel.copy_(torch.where(still, self._qvel, 0.0))
+        self._warmstart.copy_(torch.where(still, self._warmstart, 0.0))
         self._frozen_qpos.copy_(self._qpos)
         self.nonfinite |= alive & ~torch.isfinite(self._qpos).all(1)
         self.overflowed |= alive & ((self._overflow & self._overflow_mask) != 0)
+
+    def _torch_stream(self):
+        """Warp on torch's current stream (ordered after the torch copies before it; no event per step)."""
+        if self.device.type != "cuda":
+            return contextlib.nullcontext()
+        torch_stream = torch.cuda.current_stream(self.device)
+        if self._stream is None or self._stream[0] != torch_stream.cuda_stream:
+            self._stream = (torch_stream.cuda_stream, self._wp.stream_from_torch(torch_stream))
+        return self._wp.ScopedStream(self._stream[1], sync_enter=False)
 
     def check(self, alive: torch.Tensor) -> None:
         """Raise if a live episode's world went non-finite or overflowed its contact buffers (one host sync)."""
