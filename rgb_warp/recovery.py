@@ -3,10 +3,11 @@ never worse than its prior").
 
 A push (or a stumble) shows as an abrupt change of the pelvis' horizontal velocity: it leaves its recent average by
 far more than an undisturbed gait does (measured, both priors, walks at 0.5 and 1 m/s, standing, squat, lane
-changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms planner cannot see where its correction leads then,
-and measured, its correction is what tips the robot over (60 N s to the left: RGB at the paper's settings tilted
-49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far off, and for ``hold``
-seconds after, the world executes the prior's target alone; the planner keeps planning and takes over again.
+changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms planner cannot see where its
+correction leads then, and measured, its correction is what tips the robot over (60 N s to the left: RGB at the
+paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far
+off, and for ``hold`` seconds after, the world executes the prior's target alone; the planner keeps planning and
+takes over again.
 """
 from __future__ import annotations
 
