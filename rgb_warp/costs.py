@@ -135,6 +135,7 @@ class CostTerm:
     weight: float
     params: dict = field(default_factory=dict)
     terminal: bool = False
+    _tensors: dict = field(default_factory=dict, repr=False, compare=False)  # sequence params on each device
 
     def __post_init__(self):
         if self.name not in COST_TERMS:
@@ -152,9 +153,17 @@ class CostTerm:
 
     def evaluate(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
         """[N, T] per-step cost, time-varying parameters evaluated at the rollout's times."""
-        params = {k: v(rollout.time) if isinstance(v, (PiecewiseLinear, PerEpisode)) else v
-                  for k, v in self.params.items()}
-        return COST_TERMS[self.name](rollout, ctx, **params)
+        return COST_TERMS[self.name](rollout, ctx, **{k: self._value(k, v, rollout) for k, v in self.params.items()})
+
+    def _value(self, name: str, value, rollout: Rollout):
+        if isinstance(value, (PiecewiseLinear, PerEpisode)):
+            return value(rollout.time)
+        if isinstance(value, (list, tuple)):  # e.g. a command: a device tensor made once (no copy per plan, none
+            key = (name, rollout.qpos.device, rollout.qpos.dtype)  # inside a captured CUDA graph)
+            if key not in self._tensors:
+                self._tensors[key] = torch.tensor(value, dtype=rollout.qpos.dtype, device=rollout.qpos.device)
+            return self._tensors[key]
+        return value
 
 
 @dataclass

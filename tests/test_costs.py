@@ -93,6 +93,9 @@ def test_velocity_tracking_in_heading_frame():
     assert per_step.item() == pytest.approx((0.8 - 1.0) ** 2 + 0.1**2, rel=1e-5)
     explicit = COST_TERMS["velocity_tracking"](r, _ctx(), command=(1.0, 0.0, 0.0))
     assert explicit.item() == pytest.approx(per_step.item())
+    term = CostTerm("velocity_tracking", 1.0, {"command": (1.0, 0.0)})  # a task's parameter: one tensor, reused
+    assert term.evaluate(r, _ctx()).item() == pytest.approx(per_step.item())
+    assert term.evaluate(r, _ctx()).item() == pytest.approx(per_step.item()) and len(term._tensors) == 1
 
 
 def test_time_varying_reference_for_any_parameter():
