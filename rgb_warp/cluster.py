@@ -13,20 +13,20 @@ import os
 
 from rgb_warp.suite import Case, _run_job, batches, run_batch_job
 
-_REMOTE = None
 
-
-def _episode(job):
+def _set_threads() -> None:
     import torch
 
     torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
+
+
+def _episode(job):
+    _set_threads()
     return [_run_job(job)]
 
 
 def _batch(job):
-    import torch
-
-    torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
+    _set_threads()
     return run_batch_job(*job)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from rgb_warp import spline
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
 from rgb_warp.options import nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
@@ -413,16 +413,12 @@ class KnotMPPI:
         self._copied.synchronize()
         return self._host_buffer.clone()  # the plan keeps its own copy; the buffer serves the next plan
 
-    def _per_rollout(self, x: torch.Tensor) -> torch.Tensor:
-        """[E, ...] per episode -> [E * N, ...] per rollout; one episode: shared, [...] (CostContext's shapes)."""
-        E, N = self.num_episodes, self.config.num_samples
-        return x[0] if E == 1 else x.repeat_interleave(N, dim=0)
-
     def _context(self, prior_knots: torch.Tensor, command: torch.Tensor) -> CostContext:
         kp, kd, limit = self._gains
         prior_targets = spline.interpolate(prior_knots, self.W)[..., : self.num_joints]
-        return CostContext(self._per_rollout(self._start), self._per_rollout(command),
-                           self._per_rollout(prior_targets), kp, kd, limit)
+        N = self.config.num_samples
+        return CostContext(per_rollout(self._start, N), per_rollout(command, N), per_rollout(prior_targets, N),
+                           kp, kd, limit)
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
         """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots [E, H, D], last

@@ -18,6 +18,12 @@ def with_index(device: torch.device) -> torch.device:
     return device
 
 
+def per_rollout(x: torch.Tensor, group: int) -> torch.Tensor:
+    """Per start state [E, ...] -> per rollout [E * group, ...]; one start state: shared, [...] (the shapes of a
+    single episode's Rollout.qpos0 and CostContext)."""
+    return x[0] if len(x) == 1 else x.repeat_interleave(group, dim=0)
+
+
 @dataclass(frozen=True)
 class SimState:
     """The physics state a plan starts from (host copy of the world's state)."""
@@ -52,9 +58,9 @@ class StartStates:
     qacc_warmstart: Any
 
     @classmethod
-    def from_datas(cls, datas: list[mujoco.MjData]) -> StartStates:
+    def from_datas(cls, datas: list[mujoco.MjData], time: float) -> StartStates:
         rows = lambda name: np.stack([getattr(d, name) for d in datas])
-        return cls(float(datas[0].time), rows("qpos"), rows("qvel"), rows("act"), rows("qacc_warmstart"))
+        return cls(time, rows("qpos"), rows("qvel"), rows("act"), rows("qacc_warmstart"))
 
     @classmethod
     def of(cls, state: SimState) -> StartStates:

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from mujoco import rollout as mj_rollout
 
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -46,7 +46,7 @@ class MujocoBackend(RolloutBackend):
         initial = np.stack([self._initial_state(states.time, q, v, a)
                             for q, v, a in zip(host["qpos"], host["qvel"], host["act"])])
         repeat = lambda x: np.repeat(x, self.group, axis=0)
-        qpos0, qvel0 = (repeat(host[k]) if self.num_starts > 1 else host[k][0] for k in ("qpos", "qvel"))
+        qpos0, qvel0 = (per_rollout(torch.from_numpy(host[k]), self.group) for k in ("qpos", "qvel"))
         self._loaded = (states.time, repeat(initial), repeat(host["qacc_warmstart"]), qpos0, qvel0)
 
     def _initial_state(self, time, qpos, qvel, act) -> np.ndarray:

@@ -20,7 +20,7 @@ wp.config.log_level = wp.LOG_WARNING  # no init banner, no line per compiled mod
 import mujoco_warp as mjw  # noqa: E402, I001
 
 from rgb_warp import kernels  # noqa: E402
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates  # noqa: E402
+from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout  # noqa: E402
 
 # Overflows that make a world's physics wrong (solver iteration limits are not among them).
 BUFFER_OVERFLOWS = int(
@@ -113,7 +113,6 @@ class WarpBackend(RolloutBackend):
         self._qpos = zeros(N, T, model.nq)
         self._qvel = zeros(N, T, model.nv)
         self._wp = {k: wp.from_torch(v) for k, v in self._state_src.items()}
-        self._per_rollout = lambda x: x[0] if E == 1 else x.repeat_interleave(self.group, dim=0)
         self._wp_targets = wp.from_torch(self._targets)
         self._wp_qpos, self._wp_qvel = wp.from_torch(self._qpos), wp.from_torch(self._qvel)
         self._overflow = wp.to_torch(self.d.overflow)
@@ -247,8 +246,8 @@ class WarpBackend(RolloutBackend):
             qvel=self._qvel,
             targets=self._targets,
             time=src["time"] + self._time_offsets,
-            qpos0=self._per_rollout(src["qpos"]),
-            qvel0=self._per_rollout(src["qvel"]),
+            qpos0=per_rollout(src["qpos"], self.group),
+            qvel0=per_rollout(src["qvel"], self.group),
             overflow=(self._overflow & BUFFER_OVERFLOWS) != 0,
             dt=self.timestep,
         )

@@ -35,18 +35,12 @@ class MujocoWorlds:
             self.datas.append(data)
         self.pushes = [PushSchedule(model, p, POLICY_DT, GAIT_PERIOD) for p in pushes]
         self.device = torch.device("cpu")
-
-    @property
-    def qpos(self) -> torch.Tensor:
-        return torch.from_numpy(np.stack([d.qpos for d in self.datas]))  # [E, nq] float64
-
-    @property
-    def qvel(self) -> torch.Tensor:
-        return torch.from_numpy(np.stack([d.qvel for d in self.datas]))
+        # [E, nq], [E, nv] float64, refreshed row by row as the worlds step (read several times per step)
+        self.qpos = torch.from_numpy(np.stack([d.qpos for d in self.datas]))
+        self.qvel = torch.from_numpy(np.stack([d.qvel for d in self.datas]))
 
     def start_states(self, time: float) -> StartStates:
-        states = StartStates.from_datas(self.datas)
-        return StartStates(time, states.qpos, states.qvel, states.act, states.qacc_warmstart)
+        return StartStates.from_datas(self.datas, time)
 
     def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float) -> None:
         """One physics step of the live episodes (``t``: the batch's time; each world keeps its own)."""
@@ -56,6 +50,7 @@ class MujocoWorlds:
             data.ctrl[:] = ctrl[e]
             self.pushes[e].apply(data)
             mujoco.mj_step(self.model, data)
+            self.qpos[e], self.qvel[e] = torch.from_numpy(data.qpos), torch.from_numpy(data.qvel)
             if not np.all(np.isfinite(data.qpos)):
                 raise FloatingPointError(f"episode {e} of the batch: the world simulation produced a non-finite "
                                          f"state at t = {data.time:.3f} s")
