@@ -21,7 +21,7 @@ import torch
 from rgb_warp.backends.base import with_index
 from rgb_warp.batched.worlds import WORLDS, MujocoWorlds, WarpWorlds
 from rgb_warp.config import resolve_backend
-from rgb_warp.controllers.rgb import RGBStats
+from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
@@ -234,10 +234,10 @@ class _Loop:
             self.plan_latencies.append(time.perf_counter() - start)
         self.plan_times.append(t)
         self.plan_stats.append(stats.clone())
-        table_steps = int(np.floor(self.planner.config.horizon / self.dt + 1e-9)) + 1
         plan = _BatchPlan(t, knots.clone(), self.planner.knot_times_host.double().tolist(), q_rl.clone(),
                           generation)
-        plan.table = plan.evaluate([k_ * self.dt for k_ in range(table_steps)], self.planner)
+        steps = table_steps(self.planner.config.horizon, self.dt)
+        plan.table = plan.evaluate([k_ * self.dt for k_ in range(steps)], self.planner)
         return plan
 
     def _apply(self, plan, t: float, q_rl: torch.Tensor) -> torch.Tensor:

@@ -32,6 +32,11 @@ class RGBStats:
     superseded_plans: int = 0  # finished after a plan from a newer state: dropped
 
 
+def table_steps(horizon: float, physics_dt: float) -> int:
+    """World steps a plan's target table covers: its start and every step within its horizon."""
+    return int(np.floor(horizon / physics_dt + 1e-9)) + 1
+
+
 @dataclass(frozen=True)
 class AppliedPlan:
     plan: Plan
@@ -66,7 +71,7 @@ class RGBController:
         if planners[0].rollout_prior is not None and abs(prior.decimation * prior.physics_dt - POLICY_DT) > 1e-9:
             raise ValueError(f"the prior-in-the-loop mode needs a world timestep that divides the policy period "
                              f"{POLICY_DT} s; got {prior.physics_dt} s")
-        self._table_steps = int(np.floor(self.horizon / self.physics_dt + 1e-9)) + 1
+        self._table_steps = table_steps(self.horizon, self.physics_dt)
         self.gate = RecoveryGate(recovery or RecoveryConfig(), self.physics_dt)
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
