@@ -18,6 +18,16 @@ def _check_knots(what: str, times, values_len: int) -> None:
         raise ValueError(f"{what}: times must be strictly increasing, got {tuple(times)}")
 
 
+def _interpolate(xp: torch.Tensor, fp: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """Piecewise-linear through knots xp [K] with values fp [..., K] at times t, constant outside: [..., *t]."""
+    if len(xp) == 1:
+        return fp[..., 0, None].expand(*fp.shape[:-1], *t.shape)
+    tc = t.clamp(xp[0], xp[-1])
+    i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(xp) - 2)
+    u = (tc - xp[i]) / (xp[i + 1] - xp[i])
+    return fp[..., i] + u * (fp[..., i + 1] - fp[..., i])
+
+
 @dataclass(frozen=True)
 class PiecewiseLinear:
     """r(t) through the knots (times [s], values); constant outside them. Evaluates numbers, numpy arrays and
@@ -44,13 +54,7 @@ class PiecewiseLinear:
 
     def __call__(self, t):
         if isinstance(t, torch.Tensor):
-            xp, fp = self._knots_on(t)
-            if len(self.times) == 1:
-                return fp[0].expand(t.shape)
-            tc = t.clamp(xp[0], xp[-1])
-            i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(self.times) - 2)
-            u = (tc - xp[i]) / (xp[i + 1] - xp[i])
-            return fp[i] + u * (fp[i + 1] - fp[i])
+            return _interpolate(*self._knots_on(t), t)
         return np.interp(t, self.times, self.values)
 
     @classmethod
@@ -114,20 +118,9 @@ class PerEpisode:
         self.times, self.values, self.group = times, np.array(rows), group
         self._cache: dict = {}
 
-    def __len__(self) -> int:
-        return len(self.values)
-
     def __call__(self, t: torch.Tensor) -> torch.Tensor:
         key = (t.device, t.dtype)
         if key not in self._cache:  # no host->device copy per call (nor inside a captured CUDA graph)
             self._cache[key] = (torch.tensor(self.times, dtype=t.dtype, device=t.device),
                                 torch.tensor(self.values, dtype=t.dtype, device=t.device))
-        xp, fp = self._cache[key]
-        if len(self.times) == 1:
-            per_episode = fp[:, :1].expand(-1, t.shape[0])
-        else:
-            tc = t.clamp(xp[0], xp[-1])
-            i = (torch.searchsorted(xp, tc, right=True) - 1).clamp(0, len(self.times) - 2)
-            u = (tc - xp[i]) / (xp[i + 1] - xp[i])
-            per_episode = fp[:, i] + u * (fp[:, i + 1] - fp[:, i])
-        return per_episode.repeat_interleave(self.group, dim=0)
+        return _interpolate(*self._cache[key], t).repeat_interleave(self.group, dim=0)
