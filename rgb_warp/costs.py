@@ -24,6 +24,7 @@ from rgb_warp.schedules import PerEpisode, PiecewiseLinear
 
 CostFn = Callable[..., torch.Tensor]
 COST_TERMS: dict[str, CostFn] = {}
+COST_CHECKS: dict[str, Callable[[dict], None]] = {}
 COST_STEP = 0.002  # [s] running costs are per this much horizon (see TaskCost.__call__)
 
 
@@ -44,12 +45,16 @@ class CostContext:
     effort_limit: torch.Tensor
 
 
-def register(name: str, replace: bool = False):
-    """Register ``fn(rollout, ctx, **params) -> [N, T]`` as a cost term (``replace``: over an existing name)."""
+def register(name: str, replace: bool = False, check: Callable[[dict], None] | None = None):
+    """Register ``fn(rollout, ctx, **params) -> [N, T]`` as a cost term (``replace``: over an existing name);
+    ``check(params)`` raises ValueError for values the term cannot take (called when a task is built)."""
     def decorator(fn: CostFn) -> CostFn:
         if name in COST_TERMS and not replace and COST_TERMS[name] is not fn:
             raise ValueError(f"cost term {name!r} is already registered (pass replace=True to override it)")
         COST_TERMS[name] = fn
+        COST_CHECKS.pop(name, None)
+        if check is not None:
+            COST_CHECKS[name] = check
         return fn
 
     return decorator
@@ -78,9 +83,26 @@ def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Te
     return (rollout.qpos[..., 1] - ref) ** 2
 
 
-@register("heading")
-def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0) -> torch.Tensor:
-    """wrap(yaw - yaw_des)^2."""
+def _check_line_guidance(params: dict) -> None:
+    lookahead, deadband = params.get("lookahead"), params.get("deadband", 0.1)
+    if lookahead is not None and not (isinstance(lookahead, (int, float)) and lookahead > 0):
+        raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
+    if not (isinstance(deadband, (int, float)) and deadband >= 0):
+        raise ValueError(f"cost term 'heading': deadband must be a number >= 0 [m], got {deadband!r}")
+
+
+@register("heading", check=_check_line_guidance)
+def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.1,
+            y_line=None) -> torch.Tensor:
+    """wrap(yaw - yaw_ref)^2, yaw_ref = yaw_des, or with ``lookahead`` [m] (line-of-sight guidance, walks along x)
+    yaw_des - atan(e / lookahead), e the current offset from the line y = y_line (default the start y) beyond
+    ``deadband`` [m]: far off the line the walker heads back to it, which a 0.02 s horizon's lateral cost cannot
+    ask for; within the deadband the reference is yaw_des."""
+    if lookahead is not None:
+        line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
+        offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
+        beyond = torch.sign(offset) * torch.relu(offset.abs() - deadband)
+        yaw_des = yaw_des - torch.atan(beyond / lookahead)
     return wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2
 
 
@@ -150,6 +172,8 @@ class CostTerm:
         missing = required - set(self.params)
         if missing:
             raise ValueError(f"cost term {self.name!r} needs parameter(s) {sorted(missing)}")
+        if self.name in COST_CHECKS:
+            COST_CHECKS[self.name](self.params)
 
     def evaluate(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
         """[N, T] per-step cost, time-varying parameters evaluated at the rollout's times."""

@@ -76,8 +76,13 @@ def reference_at(value, t: np.ndarray, default) -> np.ndarray:
 SQUAT_REFERENCE = PiecewiseLinear(
     times=(0.0, 1.0, 3.0, 4.5, 6.5, 7.5, 8.0), values=(0.76, 0.76, 0.71, 0.71, 0.78, 0.78, 0.76)
 )
-# the paper's straight-walk objective: 25 (y - y_start)^2 + 25 wrap(yaw - 0)^2
-WALK_COSTS = {"lateral_position": 25.0, "heading": 25.0}
+# the paper's straight-walk objective: 25 (y - y_start)^2 + 25 wrap(yaw - 0)^2 (standing keeps it as it is)
+STAND_COSTS = {"lateral_position": 25.0, "heading": 25.0}
+# Walking, more than LINE_DEADBAND off the line the heading reference points back to it (line-of-sight guidance,
+# costs.heading): after a push a 0.02 s horizon cannot see that heading back is what returns the walker to its
+# line, and the plain heading cost holds it parallel to the line instead. Within the deadband: the paper's cost.
+LINE_GUIDANCE = {"lookahead": 0.5, "deadband": 0.1}
+WALK_COSTS = {"lateral_position": 25.0, "heading": {"weight": 25.0, **LINE_GUIDANCE}}
 WALK_TRACKING = ("lateral_rmse", "heading_rmse_deg")
 
 
@@ -85,7 +90,8 @@ def lane_change(offset: float, at: float = 1.0, over: float = 1.0, duration: flo
     """Walk at 1 m/s and move the lateral reference by ``offset`` m between ``at`` and ``at + over`` s."""
     y_des = PiecewiseLinear((0.0, at, at + over), (0.0, 0.0, offset))
     return Task(f"lane_change_{offset:+.2f}", duration, (1.0, 0.0, 0.0),
-                {"lateral_position": {"weight": 25.0, "y_des": y_des}, "heading": 25.0}, tracking=WALK_TRACKING)
+                {"lateral_position": {"weight": 25.0, "y_des": y_des},
+                 "heading": {"weight": 25.0, **LINE_GUIDANCE, "y_line": y_des}}, tracking=WALK_TRACKING)
 
 
 def turn(rate: float = 0.5, start: float = 1.0, stop: float = 4.0, duration: float = 6.0, speed: float = 0.5) -> Task:
@@ -112,7 +118,7 @@ TASKS = {
     "fast_walk": Task("fast_walk", 11.265, (1.0, 0.0, 0.0),
                       {**WALK_COSTS, "velocity_tracking": 10.0, "fall": {"weight": 100.0, "terminal": True}},
                       tracking=("lateral_rmse", "vx_rmse")),
-    "stand": Task("stand", 6.0, (0.0, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING),
+    "stand": Task("stand", 6.0, (0.0, 0.0, 0.0), STAND_COSTS, tracking=WALK_TRACKING),
     "lane_change": lane_change(0.3).with_(name="lane_change"),
     "turn": turn().with_(name="turn"),
 }

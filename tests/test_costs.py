@@ -47,6 +47,24 @@ def test_heading_wraps():
     torch.testing.assert_close(per_step, torch.full((1, 3), 0.2**2), atol=1e-5, rtol=0)
 
 
+def test_heading_points_back_to_the_line_beyond_the_deadband():
+    r = _rollout(N=1, T=3)
+    term = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1})
+    r.qpos0[1] = 0.05  # within the deadband: the plain heading cost (reference 0)
+    r.qpos[0, :, 3:7] = _yaw_quat(-0.2)
+    torch.testing.assert_close(term.evaluate(r, _ctx()), torch.full((1, 3), 0.2**2), atol=1e-6, rtol=0)
+    r.qpos0[1] = 0.4  # 0.3 m beyond it, to the left: head right, atan(0.3 / 0.5)
+    torch.testing.assert_close(term.evaluate(r, _ctx()), torch.full((1, 3), (math.atan(0.6) - 0.2) ** 2),
+                               atol=1e-6, rtol=0)
+    lane = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "y_line": PiecewiseLinear((0, 2), (0, 2))})
+    r.qpos[0, :, 3:7] = _yaw_quat(0.0)  # the line at y = t (1.0 .. 1.004): 0.6 m to the robot's right -> head left
+    expected = torch.atan((torch.tensor([1.0, 1.002, 1.004]) - 0.4 - 0.1) / 0.5) ** 2
+    torch.testing.assert_close(lane.evaluate(r, _ctx())[0], expected, atol=1e-6, rtol=0)
+    for bad in ({"lookahead": 0.0}, {"lookahead": -1.0}, {"lookahead": 0.5, "deadband": -0.1}):
+        with pytest.raises(ValueError, match="lookahead|deadband"):
+            CostTerm("heading", 1.0, bad)
+
+
 def test_base_height_tracks_time_reference():
     r = _rollout(N=1)
     r.time = torch.tensor([1.0, 2.0, 3.0])
