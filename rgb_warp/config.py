@@ -106,8 +106,9 @@ class TaskConfig:
                            help="pushes on the pelvis, each 't=3.0,impulse=30,dir=left[,duration=0.1][,phase=0.25]'"
                                 " (impulse in N s; dir forward/backward/left/right in the heading frame)")
     cost_params: tuple = option((), flags=("--cost-param",), nargs="+",
-                                help="override a cost parameter: 'term.param=value', value a number or a "
-                                     "reference 't0:v0,t1:v1,...' (e.g. lateral_position.y_des=0:0,2:0.3)")
+                                help="override a cost parameter: 'term.param=value', value a number, 'none' or a "
+                                     "reference 't0:v0,t1:v1,...' (e.g. lateral_position.y_des=0:0,2:0.3; "
+                                     "heading.lookahead=none: the paper's heading cost)")
     duration: float | None = option(None, parse=positive(float), help="override the task's duration [s]")
     joint_noise: float = option(0.02, parse=nonnegative, help="start joint perturbation, +-rad (0: none)")
 
@@ -157,7 +158,7 @@ def parse_cost_param(text: str):
         if ":" in value:
             pairs = [p.split(":") for p in value.split(",")]
             return term, param, PiecewiseLinear(tuple(float(t) for t, _ in pairs), tuple(float(v) for _, v in pairs))
-        return term, param, float(value)
+        return term, param, None if value.lower() == "none" else float(value)
     except ValueError as exc:
         raise ValueError(f"cost parameter {text!r}: expected term.param=number or term.param=t0:v0,t1:v1 "
                          f"({exc})") from None

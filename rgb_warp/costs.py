@@ -84,7 +84,7 @@ def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Te
 
 
 def _check_line_guidance(params: dict) -> None:
-    lookahead, deadband = params.get("lookahead"), params.get("deadband", 0.1)
+    lookahead, deadband = params.get("lookahead"), params.get("deadband", 0.2)
     if lookahead is not None and not (isinstance(lookahead, (int, float)) and lookahead > 0):
         raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
     if not (isinstance(deadband, (int, float)) and deadband >= 0):
@@ -92,7 +92,7 @@ def _check_line_guidance(params: dict) -> None:
 
 
 @register("heading", check=_check_line_guidance)
-def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.1,
+def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2,
             y_line=None) -> torch.Tensor:
     """wrap(yaw - yaw_ref)^2, yaw_ref = yaw_des, or with ``lookahead`` [m] (line-of-sight guidance, walks along x)
     yaw_des - atan(e / lookahead), e the current offset from the line y = y_line (default the start y) beyond

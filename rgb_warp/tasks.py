@@ -59,7 +59,11 @@ class Task:
             raise ValueError(f"task {self.name!r} has no cost term {term!r}; it has {sorted(self.costs)}")
         spec = self.costs[term]
         spec = dict(spec) if isinstance(spec, dict) else {"weight": spec}
-        return replace(self, costs={**self.costs, term: {**spec, name: value}})
+        task = replace(self, costs={**self.costs, term: {**spec, name: value}})
+        heading = task.costs.get("heading")
+        if (term, name) == ("lateral_position", "y_des") and isinstance(heading, dict) and heading.get("lookahead"):
+            return task.with_param("heading", "y_line", value)  # the line guidance follows the lateral reference
+        return task
 
     def with_(self, **changes) -> Task:
         return replace(self, **changes)
@@ -78,10 +82,10 @@ SQUAT_REFERENCE = PiecewiseLinear(
 )
 # the paper's straight-walk objective: 25 (y - y_start)^2 + 25 wrap(yaw - 0)^2 (standing keeps it as it is)
 STAND_COSTS = {"lateral_position": 25.0, "heading": 25.0}
-# Walking, more than LINE_DEADBAND off the line the heading reference points back to it (line-of-sight guidance,
+# Walking, more than 0.2 m off the line the heading reference points back to it (line-of-sight guidance,
 # costs.heading): after a push a 0.02 s horizon cannot see that heading back is what returns the walker to its
 # line, and the plain heading cost holds it parallel to the line instead. Within the deadband: the paper's cost.
-LINE_GUIDANCE = {"lookahead": 0.5, "deadband": 0.1}
+LINE_GUIDANCE = {"lookahead": 0.5, "deadband": 0.2}
 WALK_COSTS = {"lateral_position": 25.0, "heading": {"weight": 25.0, **LINE_GUIDANCE}}
 WALK_TRACKING = ("lateral_rmse", "heading_rmse_deg")
 

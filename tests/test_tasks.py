@@ -31,6 +31,17 @@ def test_bad_task_inputs_are_refused(build, match):
         build()
 
 
+def test_line_guidance_follows_the_lateral_reference_and_can_be_switched_off():
+    from rgb_warp.config import TaskConfig
+
+    moved = TaskConfig(cost_params=("lateral_position.y_des=0:0,2:0.3",)).build("straight_walk")
+    assert moved.param("heading", "y_line") == moved.param("lateral_position", "y_des") == PiecewiseLinear((0, 2),
+                                                                                                        (0, 0.3))
+    paper = TaskConfig(cost_params=("heading.lookahead=none",)).build("straight_walk")
+    assert paper.param("heading", "lookahead") is None
+    assert get_task("stand").param("heading", "lookahead") is None  # standing keeps the paper's heading cost
+
+
 def test_command_schedule_constant_and_linear():
     s = CommandSchedule((0.0, 1.0), ((0.0, 0.0, 0.0), (1.0, 0.0, 0.5)))
     np.testing.assert_array_equal(s(0.5), [0.0, 0.0, 0.0])
