@@ -89,20 +89,23 @@ def _check_line_guidance(params: dict) -> None:
         raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
     if not (isinstance(deadband, (int, float)) and deadband >= 0):
         raise ValueError(f"cost term 'heading': deadband must be a number >= 0 [m], got {deadband!r}")
+    max_angle = params.get("max_angle", math.pi / 2)
+    if not (isinstance(max_angle, (int, float)) and 0 < max_angle <= math.pi / 2):
+        raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
 
 
 @register("heading", check=_check_line_guidance)
-def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2,
+def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2, max_angle=math.pi / 2,
             y_line=None) -> torch.Tensor:
     """wrap(yaw - yaw_ref)^2, yaw_ref = yaw_des, or with ``lookahead`` [m] (line-of-sight guidance, walks along x)
-    yaw_des - atan(e / lookahead), e the current offset from the line y = y_line (default the start y) beyond
-    ``deadband`` [m]: far off the line the walker heads back to it, which a 0.02 s horizon's lateral cost cannot
-    ask for; within the deadband the reference is yaw_des."""
+    yaw_des - atan(e / lookahead), at most ``max_angle`` [rad], e the current offset from the line y = y_line
+    (default the start y) beyond ``deadband`` [m]: far off the line the walker heads back to it, which a 0.02 s
+    horizon's lateral cost cannot ask for; within the deadband the reference is yaw_des."""
     if lookahead is not None:
         line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
         offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
         beyond = torch.sign(offset) * torch.relu(offset.abs() - deadband)
-        yaw_des = yaw_des - torch.atan(beyond / lookahead)
+        yaw_des = yaw_des - torch.atan(beyond / lookahead).clamp(-max_angle, max_angle)
     return wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2
 
 

@@ -85,7 +85,7 @@ STAND_COSTS = {"lateral_position": 25.0, "heading": 25.0}
 # Walking, more than 0.2 m off the line the heading reference points back to it (line-of-sight guidance,
 # costs.heading): after a push a 0.02 s horizon cannot see that heading back is what returns the walker to its
 # line, and the plain heading cost holds it parallel to the line instead. Within the deadband: the paper's cost.
-LINE_GUIDANCE = {"lookahead": 0.5, "deadband": 0.2}
+LINE_GUIDANCE = {"lookahead": 0.5, "deadband": 0.2, "max_angle": 0.3}
 WALK_COSTS = {"lateral_position": 25.0, "heading": {"weight": 25.0, **LINE_GUIDANCE}}
 WALK_TRACKING = ("lateral_rmse", "heading_rmse_deg")
 

@@ -60,8 +60,10 @@ def test_heading_points_back_to_the_line_beyond_the_deadband():
     r.qpos[0, :, 3:7] = _yaw_quat(0.0)  # the line at y = t (1.0 .. 1.004): 0.6 m to the robot's right -> head left
     expected = torch.atan((torch.tensor([1.0, 1.002, 1.004]) - 0.4 - 0.1) / 0.5) ** 2
     torch.testing.assert_close(lane.evaluate(r, _ctx())[0], expected, atol=1e-6, rtol=0)
-    for bad in ({"lookahead": 0.0}, {"lookahead": -1.0}, {"lookahead": 0.5, "deadband": -0.1}):
-        with pytest.raises(ValueError, match="lookahead|deadband"):
+    clamped = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "max_angle": 0.3})
+    torch.testing.assert_close(clamped.evaluate(r, _ctx()), torch.full((1, 3), 0.3**2), atol=1e-6, rtol=0)
+    for bad in ({"lookahead": 0.0}, {"lookahead": -1.0}, {"lookahead": 0.5, "deadband": -0.1}, {"max_angle": 0.0}):
+        with pytest.raises(ValueError, match="lookahead|deadband|max_angle"):
             CostTerm("heading", 1.0, bad)
 
 
