@@ -47,7 +47,8 @@ class CostContext:
 
 def register(name: str, replace: bool = False, check: Callable[[dict], None] | None = None):
     """Register ``fn(rollout, ctx, **params) -> [N, T]`` as a cost term (``replace``: over an existing name);
-    ``check(params)`` raises ValueError for values the term cannot take (called when a task is built)."""
+    ``check(params)`` raises ValueError for values the term cannot take (called when a task is built, with the
+    term's defaults filled in)."""
     def decorator(fn: CostFn) -> CostFn:
         if name in COST_TERMS and not replace and COST_TERMS[name] is not fn:
             raise ValueError(f"cost term {name!r} is already registered (pass replace=True to override it)")
@@ -67,6 +68,12 @@ def term_parameters(name: str) -> tuple[frozenset[str], frozenset[str]]:
     return required, frozenset(p.name for p in params) - required
 
 
+def term_defaults(name: str) -> dict:
+    """The default values of a registered term's optional parameters."""
+    params = list(inspect.signature(COST_TERMS[name]).parameters.values())[2:]
+    return {p.name: p.default for p in params if p.default is not inspect.Parameter.empty}
+
+
 def wrap_angle(x: torch.Tensor) -> torch.Tensor:
     return torch.remainder(x + math.pi, 2 * math.pi) - math.pi
 
@@ -84,12 +91,11 @@ def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Te
 
 
 def _check_line_guidance(params: dict) -> None:
-    lookahead, deadband = params.get("lookahead"), params.get("deadband", 0.2)
+    lookahead, deadband, max_angle = params["lookahead"], params["deadband"], params["max_angle"]
     if lookahead is not None and not (isinstance(lookahead, (int, float)) and lookahead > 0):
         raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
     if not (isinstance(deadband, (int, float)) and deadband >= 0):
         raise ValueError(f"cost term 'heading': deadband must be a number >= 0 [m], got {deadband!r}")
-    max_angle = params.get("max_angle", math.pi / 2)
     if not (isinstance(max_angle, (int, float)) and 0 < max_angle <= math.pi / 2):
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
 
@@ -176,7 +182,7 @@ class CostTerm:
         if missing:
             raise ValueError(f"cost term {self.name!r} needs parameter(s) {sorted(missing)}")
         if self.name in COST_CHECKS:
-            COST_CHECKS[self.name](self.params)
+            COST_CHECKS[self.name]({**term_defaults(self.name), **self.params})
 
     def evaluate(self, rollout: Rollout, ctx: CostContext) -> torch.Tensor:
         """[N, T] per-step cost, time-varying parameters evaluated at the rollout's times."""
