@@ -168,7 +168,7 @@ def parse_config(argv=None) -> RunConfig:
 def run_one(setup: Setup, task: Task, kind: str, run: RunConfig, seed: int):
     mode = run.loop.mode if kind == "rgb" else "sync"
     controller = make_controller(setup, task, kind, replace(run.planner, seed=seed), run.backend, run.loop,
-                                 run.recovery)
+                                 run.robustness)
     steps = int(round(task.duration / setup.world.opt.timestep))
     bar = tqdm(total=steps, desc=f"{task.name} {kind} seed {seed}", unit="step", leave=False,
                disable=not run.output.progress, mininterval=0.5)
@@ -201,7 +201,7 @@ def run_seeds(setup: Setup, task: Task, kind: str, run: RunConfig) -> list[tuple
     try:
         episodes = run_batch(setup, [Episode(task, seed, run.task.joint_noise) for seed in run.seeds], kind,
                              run.planner, run.backend, replan_rate=run.loop.replan_rate,
-                             warm_start=run.loop.warm_start, recovery=run.recovery,
+                             warm_start=run.loop.warm_start, robustness=run.robustness,
                              progress=lambda i, n: bar.update(i - bar.n))
     finally:
         bar.close()

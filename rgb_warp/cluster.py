@@ -32,7 +32,7 @@ def _batch(job):
 
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
                   gpus_per_episode: float = 0.0, cpus_per_episode: float = 1.0, progress=None,
-                  engine: str = "episodes", batch_size: int = 64, recovery=None) -> list[dict]:
+                  engine: str = "episodes", batch_size: int = 64, robustness=None) -> list[dict]:
     """Every case with pure RL and with RGB, as Ray tasks (an episode each, or with engine 'batched' a batch
     each); results in the order of run_suite's."""
     try:
@@ -50,11 +50,11 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
                            f"{gpus_per_episode}")
     if engine == "batched":
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_batch)
-        jobs = [(kind, group, planner_config, backend, None, recovery) for kind, group in batches(cases, batch_size)]
+        jobs = [(kind, group, planner_config, backend, None, robustness) for kind, group in batches(cases, batch_size)]
         kinds = [job[0] for job in jobs]
     else:
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
-        jobs = [(case, kind, planner_config, backend, recovery) for case in cases for kind in ("rl", "rgb")]
+        jobs = [(case, kind, planner_config, backend, robustness) for case in cases for kind in ("rl", "rgb")]
         kinds = [job[1] for job in jobs]
     # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
     gpu_free = engine != "batched" or backend != "warp"

@@ -16,8 +16,8 @@ from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.disturbances import Push
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import nonnegative, option, positive
-from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robot import FAST_TIMESTEP, INTEGRATORS, JACOBIANS, PlannerModelOptions
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.schedules import PiecewiseLinear
 from rgb_warp.tasks import PAPER_TASKS, TASKS, Task, get_task
 
@@ -185,7 +185,7 @@ class RunConfig:
     planner: MPPIConfig = field(default_factory=MPPIConfig)
     model: PlannerModelConfig = field(default_factory=PlannerModelConfig)
     loop: LoopConfig = field(default_factory=LoopConfig)
-    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
 
     def __post_init__(self):

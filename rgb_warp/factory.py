@@ -10,10 +10,11 @@ from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
 from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, resolve_loop
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
+from rgb_warp.guidance import EpisodeGuidance, lateral_reference
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
-from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.rollout_prior import RolloutPrior, chunk_steps
 from rgb_warp.tasks import Task
 
@@ -82,22 +83,27 @@ def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "a
 
 
 def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | None = None, backend: str = "auto",
-                    loop: LoopConfig | None = None, recovery: RecoveryConfig | None = None):
-    """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only), yielding
-    to the prior while the robot recovers from a push (``recovery``, default RecoveryConfig())."""
-    prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep)
+                    loop: LoopConfig | None = None, robustness: RobustnessConfig | None = None):
+    """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only), with
+    ``robustness`` (default RobustnessConfig()): it yields to the prior while the robot recovers from a push, and
+    far off the task's lateral reference the prior is commanded back to it."""
+    if kind not in ("rl", "rgb"):
+        raise ValueError(f"unknown controller {kind!r}; choose 'rl' or 'rgb'")
+    robustness = robustness or RobustnessConfig()
+    config = planner or MPPIConfig()
+    active = kind == "rgb" and not task.cost().empty
+    reference = lateral_reference(task)
+    guided = active and robustness.guidance.enabled and reference is not False and not config.prior_in_loop
+    prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep,
+                         EpisodeGuidance(robustness.guidance, reference) if guided else None)
     if kind == "rl":
         return prior
-    if kind != "rgb":
-        raise ValueError(f"unknown controller {kind!r}; choose 'rl' or 'rgb'")
     backend = resolve_backend(backend)
     loop = resolve_loop(loop or LoopConfig(), backend)
-    config = planner or MPPIConfig()
-    active = not task.cost().empty
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
-                       recovery)
+                       robustness.recovery)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]
-    return AsyncRGB(prior, planners, active, loop.warm_start, recovery)
+    return AsyncRGB(prior, planners, active, loop.warm_start, robustness.recovery)

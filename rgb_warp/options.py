@@ -32,12 +32,13 @@ def _default(f: dataclasses.Field):
     return None
 
 
-def add_arguments(parser: argparse.ArgumentParser, cls, prefix: str = "") -> None:
+def add_arguments(parser: argparse.ArgumentParser, cls, prefix: str = "", root=None) -> None:
+    """``root``: the parser that owns the groups (argparse groups do not nest)."""
+    root = root or parser
     for f in dataclasses.fields(cls):
         default = _default(f)
         if dataclasses.is_dataclass(default):
-            group = parser.add_argument_group(f.name)
-            add_arguments(group, type(default), prefix + f.name + ".")
+            add_arguments(root.add_argument_group(f.name), type(default), prefix + f.name + ".", root)
             continue
         meta = f.metadata.get("cli")
         if meta is None:

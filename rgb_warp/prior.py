@@ -179,6 +179,28 @@ class GaitClock:
         return self.phase.copy()
 
 
+class BatchGaitClock:
+    """GaitClock for E episodes on a device, each with its own command: the same float64 arithmetic (fmod as
+    np.mod computes it), so one episode and a batch get the same phases."""
+
+    def __init__(self, num_episodes: int, device):
+        self.phase = torch.tensor([0.0, math.pi], dtype=torch.float64, device=device).repeat(num_episodes, 1)
+        self.standing = torch.zeros(num_episodes, dtype=torch.bool, device=device)
+
+    def update(self, command: torch.Tensor) -> torch.Tensor:
+        """command [E, 3] float64 -> phase [E, 2] float64 after this policy step."""
+        speed, turn = torch.hypot(command[:, 0], command[:, 1]), command[:, 2].abs()
+        standing = (speed < STAND_THRESHOLD) & (turn < STAND_THRESHOLD)
+        step = 2.0 * math.pi * POLICY_DT / GAIT_PERIOD
+        advanced = torch.fmod(self.phase + step + math.pi, 2.0 * math.pi)
+        advanced = torch.where(advanced < 0, advanced + 2.0 * math.pi, advanced) - math.pi
+        parked = torch.full_like(self.phase, math.pi)
+        restarted = torch.stack([torch.zeros_like(self.phase[:, 0]), parked[:, 1]], dim=-1)
+        self.phase = torch.where(standing[:, None], parked, torch.where(self.standing[:, None], restarted, advanced))
+        self.standing = standing
+        return self.phase
+
+
 class PriorController:
     """Pure RL: gait clock + observation + policy -> joint targets, for one robot (batch 1)."""
 

@@ -91,14 +91,14 @@ SUITES = {"smoke": smoke, "robust": robust, "pushes": pushes, "full": full}
 
 
 def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", setups: dict | None = None,
-             recovery=None) -> dict:
+             robustness=None) -> dict:
     """One episode of ``case`` with controller ``kind`` (sync mode); the metrics dict of run_warp.py."""
     setups = {} if setups is None else setups
     if case.prior not in setups:
         setups[case.prior] = load_setup(case.prior, planner=PlannerModelConfig().options())
     setup = setups[case.prior]
     controller = make_controller(setup, case.task, kind, replace(planner_config, seed=case.seed), backend,
-                                 LoopConfig(mode="sync"), recovery)
+                                 LoopConfig(mode="sync"), robustness)
     try:
         traj = run_task(setup.world, controller, case.task, seed=case.seed)
     finally:
@@ -124,15 +124,15 @@ _SETUPS: dict = {}
 
 
 def _run_job(job):
-    case, kind, config, backend, recovery = job
-    return run_case(case, kind, config, backend, _SETUPS, recovery)
+    case, kind, config, backend, robustness = job
+    return run_case(case, kind, config, backend, _SETUPS, robustness)
 
 
 ENGINES = ("episodes", "batched")
 
 
 def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
-              engine: str = "episodes", batch_size: int = 64, recovery=None) -> list:
+              engine: str = "episodes", batch_size: int = 64, robustness=None) -> list:
     """Every case with pure RL and with RGB; returns the metrics of all episodes. engine 'batched': the cases
     that can share a batch (prior, duration, cost structure) run batch_size at a time (rgb_warp.batched)."""
     if engine not in ENGINES:
@@ -140,8 +140,8 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
-        return run_suite_batched(cases, planner_config, backend, batch_size, progress, recovery)
-    jobs = [(case, kind, planner_config, backend, recovery) for case in cases for kind in ("rl", "rgb")]
+        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness)
+    jobs = [(case, kind, planner_config, backend, robustness) for case in cases for kind in ("rl", "rgb")]
     if workers <= 1:
         results = []
         for job in jobs:
@@ -176,7 +176,7 @@ def batches(cases: list[Case], batch_size: int) -> list[tuple[str, list[Case]]]:
 
 
 def run_batch_job(kind: str, group: list[Case], planner_config, backend: str = "mujoco",
-                  setups: dict | None = None, recovery=None) -> list[dict]:
+                  setups: dict | None = None, robustness=None) -> list[dict]:
     """One batch of ``batches``: the same records as run_case gives, with the batch's labels."""
     from rgb_warp.batched.runner import Episode, run_batch
 
@@ -185,21 +185,21 @@ def run_batch_job(kind: str, group: list[Case], planner_config, backend: str = "
     if prior not in setups:
         setups[prior] = load_setup(prior, planner=PlannerModelConfig().options())
     episodes = run_batch(setups[prior], [Episode(c.task, c.seed) for c in group], kind, planner_config, backend,
-                         recovery=recovery)
+                         robustness=robustness)
     return [episode_record(episode.trajectory, case.task, episode, controller=kind, seed=case.seed,
                            policy=case.prior, push=case.push, mode="sync", **episode.labels())
             for case, episode in zip(group, episodes)]
 
 
 def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
-                      progress=None, recovery=None) -> list:
+                      progress=None, robustness=None) -> list:
     """The suite's episodes in batches (rgb_warp.batched.run_batch)."""
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
     jobs = batches(cases, batch_size)
     total, results = sum(len(group) for _, group in jobs), []
     for kind, group in jobs:
-        for record in run_batch_job(kind, group, planner_config, backend, recovery=recovery):
+        for record in run_batch_job(kind, group, planner_config, backend, robustness=robustness):
             results.append(record)
             if progress:
                 progress(len(results), total, record)

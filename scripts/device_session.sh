@@ -60,6 +60,8 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     cl_dt) timeout 150 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --planner-dt ${CL_DT:-0.01} --samples 128 1024 --horizons 0.3 --knots 3 --prior-in-loop --plans 20 --warmup 2 --json $OUT/prior_in_loop_h03_dt.json > $OUT/cl_dt.log 2>&1; grep -E "^\| warp|Error" $OUT/cl_dt.log ;;
     cl_walk) timeout ${Q_TIMEOUT:-150} python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --mode sync --backend warp -N ${CL_N:-1024} --seed 0 1 2 --task straight_walk $CL_COMMAND ${CL_EXTRA:-} --out $OUT/q_walk > $OUT/q_walk.log 2>&1; grep -E "lateral RMSE|heading|vx RMSE \[|mean vx|fell|latency median|wall time" $OUT/q_walk.log ;;
     batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
+    suite) IFS=';' read -ra variants <<< "$SUITES"; for v in "${variants[@]}"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --backend warp --engine batched --batch-size ${BATCH:-256} ${v#*:} --out $OUT/$name > $OUT/$name.log 2>&1; echo "-- $v ($(date +%T))"; tail -3 $OUT/$name.log; done ;;
+    full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
     *) echo "unknown step $step" ;;
   esac
 done

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
-from rgb_warp.recovery import RecoveryConfig
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.suite import ENGINES, SUITES, heat_map, markdown_table, run_suite, verdicts
 
 
@@ -42,12 +42,11 @@ def main(argv=None) -> int:
     cluster.add_argument("--gpus-per-episode", type=float, default=None,
                          help="GPU share of an episode (default: 1 with --backend warp, else 0)")
     add_arguments(p.add_argument_group("planner"), MPPIConfig, "planner.")
-    add_arguments(p.add_argument_group("recovery (the planner yields to the prior after a push)"), RecoveryConfig,
-                  "recovery.")
+    add_arguments(p, RobustnessConfig, "robustness.")  # groups: recovery, guidance
     args = p.parse_args(argv)
     try:
         planner = from_args(MPPIConfig, args, "planner.")
-        recovery = from_args(RecoveryConfig, args, "recovery.")
+        robustness = from_args(RobustnessConfig, args, "robustness.")
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
     engine = args.engine
@@ -66,7 +65,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
         (f" (batches of {args.batch_size})" if engine == "batched" else "")
-    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {recovery}", flush=True)
+    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}", flush=True)
     start = time.perf_counter()
 
     partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)
@@ -83,10 +82,10 @@ def main(argv=None) -> int:
 
             gpus = args.gpus_per_episode if args.gpus_per_episode is not None else float(args.backend == "warp")
             runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress,
-                                 engine=engine, batch_size=args.batch_size, recovery=recovery)
+                                 engine=engine, batch_size=args.batch_size, robustness=robustness)
         else:
             runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size,
-                             recovery)
+                             robustness)
     finally:
         partial.close()
     rows = verdicts(cases, runs)
@@ -96,7 +95,7 @@ def main(argv=None) -> int:
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),
-                                                "recovery": asdict(recovery),
+                                                "robustness": asdict(robustness),
                                                 "backend": args.backend, "engine": engine, "cells": rows,
                                                 "runs": runs}, indent=1,
                                                default=str))

@@ -9,6 +9,7 @@ from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, planner_options
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.recovery import RecoveryConfig, RecoveryGate
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import get_task
 
 
@@ -41,7 +42,8 @@ def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
     walk = replace(get_task("straight_walk"), duration=3.0)
     pushed = Episode(walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),)), 0)
     config = MPPIConfig(num_samples=32)
-    off = run_batch(fast_setup, [pushed], "rgb", config, recovery=RecoveryConfig(speed=0.0))[0]
+    no_gate = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
+    off = run_batch(fast_setup, [pushed], "rgb", config, robustness=no_gate)[0]
     on, calm = run_batch(fast_setup, [pushed, Episode(walk, 0)], "rgb", config)
     rl = run_batch(fast_setup, [pushed], "rl")[0]
     assert off.trajectory.fell and not rl.trajectory.fell

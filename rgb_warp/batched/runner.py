@@ -25,13 +25,15 @@ from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
+from rgb_warp.guidance import command_offsets, lateral_reference
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
-from rgb_warp.prior import POLICY_DT, GaitClock
-from rgb_warp.recovery import RecoveryConfig, RecoveryGate
+from rgb_warp.prior import POLICY_DT, BatchGaitClock
+from rgb_warp.recovery import RecoveryGate
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.rollout_prior import RolloutPrior
 from rgb_warp.schedules import PerEpisode
-from rgb_warp.tasks import Task
+from rgb_warp.tasks import Task, reference_at
 
 
 @dataclass(frozen=True)
@@ -86,19 +88,22 @@ def batched_cost(tasks: Sequence[Task], num_samples: int) -> TaskCost:
     return TaskCost(terms)
 
 
-def _prior_tables(tasks: Sequence[Task], policy_steps: int, dt: float, device) -> tuple[torch.Tensor, torch.Tensor]:
-    """Commands [K, E, 3] and gait phases [K, E, 2] of every policy step (the clock depends on the commands
-    only): RLController's schedule, precomputed."""
-    times = np.arange(policy_steps) * int(round(POLICY_DT / dt)) * dt
-    commands = np.zeros((policy_steps, len(tasks), 3))
-    phases = np.zeros((policy_steps, len(tasks), 2))
-    for e, task in enumerate(tasks):
-        clock = GaitClock()
-        for k in range(policy_steps):
-            commands[k, e] = task.command(times[k])
-            phases[k, e] = clock.update(commands[k, e])
-    on = lambda x: torch.as_tensor(x, dtype=torch.float32, device=device)
-    return on(commands), on(phases)
+def _policy_step_times(policy_steps: int, dt: float) -> np.ndarray:
+    return np.arange(policy_steps) * int(round(POLICY_DT / dt)) * dt
+
+
+def _command_table(tasks: Sequence[Task], policy_steps: int, dt: float, device) -> torch.Tensor:
+    """The task commands [K, E, 3] (float64) of every policy step: RLController's schedule, precomputed."""
+    times = _policy_step_times(policy_steps, dt)
+    commands = np.array([[task.command(t) for task in tasks] for t in times], dtype=float).reshape(-1, len(tasks), 3)
+    return torch.as_tensor(commands, dtype=torch.float64, device=device)
+
+
+def _line_table(tasks: Sequence[Task], starts, policy_steps: int, dt: float, device) -> torch.Tensor:
+    """The lateral references [K, E] (float64) the guidance steers toward at every policy step (EpisodeGuidance)."""
+    times = _policy_step_times(policy_steps, dt)
+    lines = [reference_at(lateral_reference(task), times, float(start.qpos[1])) for task, start in zip(tasks, starts)]
+    return torch.as_tensor(np.stack(lines, axis=1), dtype=torch.float64, device=device)
 
 
 def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
@@ -111,14 +116,14 @@ def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
 
 def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
               backend: str = "mujoco", world: str | None = None, device: str | None = None,
-              replan_rate: float = REPLAN_RATE, warm_start: bool = True, recovery: RecoveryConfig | None = None,
+              replan_rate: float = REPLAN_RATE, warm_start: bool = True, robustness: RobustnessConfig | None = None,
               progress=None) -> list[EpisodeResult]:
     """Run the episodes together (sync mode) with pure RL (``kind`` 'rl') or RGB; one EpisodeResult each.
 
     world: the worlds' physics, 'mujoco' (host) or 'warp' (default: warp when the planner backend is warp on a
     GPU, else mujoco). The episodes must share a duration and cost structure (batched_cost); planner.seed is
-    replaced by each episode's seed; ``recovery``: as the RGB controllers' (rgb_warp.recovery). The
-    prior-in-the-loop mode is not batched."""
+    replaced by each episode's seed; ``robustness``: as make_controller's (the recovery gate; RGB's lateral
+    command guidance). The prior-in-the-loop mode is not batched."""
     episodes = list(episodes)
     if not episodes:
         raise ValueError("run_batch needs at least one episode")
@@ -145,14 +150,18 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     steps = int(round(durations.pop() / dt))
     decimation = int(round(POLICY_DT / dt))
     worlds, starts = _make_worlds(world, setup, episodes, device)
-    commands, phases = _prior_tables(tasks, math.ceil(steps / decimation), dt, device)
+    policy_steps = math.ceil(steps / decimation)
+    commands = _command_table(tasks, policy_steps, dt, device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     active = kind == "rgb" and not tasks[0].cost().empty
     mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
     if mppi is not None:
         mppi.reset(np.stack([s.qpos for s in starts]))
-    gate = RecoveryGate(recovery or RecoveryConfig(), dt)
-    loop = _Loop(worlds, prior, mppi, gate, commands, phases, dt, decimation, 1.0 / replan_rate, warm_start, E,
+    robustness = robustness or RobustnessConfig()
+    guided = active and robustness.guidance.enabled and lateral_reference(tasks[0]) is not False
+    guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device)) if guided else None
+    gate = RecoveryGate(robustness.recovery, dt)
+    loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, 1.0 / replan_rate, warm_start, E,
                  device)
     wall = time.perf_counter()
     loop.run(steps, progress)
@@ -170,10 +179,11 @@ def _batch_planner(setup: Setup, tasks, config: MPPIConfig, backend: str, device
 class _Loop:
     """The batch's control loop (one instance per run_batch)."""
 
-    def __init__(self, worlds, prior, planner, gate, commands, phases, dt, decimation, replan_period, warm_start, E,
-                 device):
+    def __init__(self, worlds, prior, planner, gate, commands, guidance, dt, decimation, replan_period, warm_start,
+                 E, device):
         self.worlds, self.prior, self.planner, self.gate = worlds, prior, planner, gate
-        self.commands, self.phases = commands, phases
+        self.commands, self.guidance = commands, guidance  # guidance: (GuidanceConfig, lines [K, E]) or None
+        self.clock = BatchGaitClock(E, device)
         self.dt, self.decimation, self.replan_period, self.warm_start = dt, decimation, replan_period, warm_start
         self.E, self.device = E, device
         self.alive = torch.ones(E, dtype=torch.bool, device=worlds.device)
@@ -195,15 +205,17 @@ class _Loop:
             qpos, qvel = self.worlds.qpos, self.worlds.qvel
             if i % self.decimation == 0:
                 k = i // self.decimation
+                command = self._command(k, qpos)
+                phase = self.clock.update(command)
                 q_rl = self.prior.targets(qpos.to(self.device, torch.float32), qvel.to(self.device, torch.float32),
-                                          self.commands[k], self.phases[k])
+                                          command.float(), phase.float())
                 generation += 1
             q_des = q_rl.double()
             if self.planner is not None:
                 recovering = self.gate.update(t, qvel)
                 self.recovery_steps += recovering & self.alive
                 if latest is None or t + 1e-9 >= next_plan:
-                    latest = self._plan(t, q_rl, generation, k, latest)
+                    latest = self._plan(t, q_rl, generation, command.float(), latest)
                     while next_plan <= t + 1e-9:
                         next_plan += self.replan_period
                 q_des = torch.where(recovering[:, None].to(self.device), q_des, self._apply(latest, t, q_rl))
@@ -219,7 +231,14 @@ class _Loop:
                 progress(i + 1, steps)
         self.worlds.check(self.alive)
 
-    def _plan(self, t: float, q_rl: torch.Tensor, generation: int, k: int, latest):
+    def _command(self, k: int, qpos: torch.Tensor) -> torch.Tensor:
+        """[E, 3] float64 the command each episode's prior gets at policy step k (RLController.act's)."""
+        if self.guidance is None:
+            return self.commands[k]
+        config, lines = self.guidance
+        return self.commands[k] + command_offsets(config, qpos.to(self.device, torch.float64), lines[k])
+
+    def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, latest):
         """Plans for all episodes from their worlds' states; the mean is each episode's previous plan shifted to
         t while the prior's target holds (RGBController.mean_knots), else the prior's knots."""
         H = self.planner.config.num_knots
@@ -229,7 +248,7 @@ class _Loop:
             mean = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
         start = time.perf_counter()
         knots, _, stats = self.planner.plan_batch(self.worlds.start_states(t), mean.contiguous(),
-                                                  prior_knots.contiguous(), self.commands[k])
+                                                  prior_knots.contiguous(), command)
         if self.device.type == "cpu":  # a CPU plan is done when it returns (a GPU one would need a host sync)
             self.plan_latencies.append(time.perf_counter() - start)
         self.plan_times.append(t)

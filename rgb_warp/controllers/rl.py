@@ -11,14 +11,15 @@ from rgb_warp.schedules import CommandSchedule
 
 class RLController:
     """The prior alone. ``command``: (vx, vy, wz) or a CommandSchedule; the policy gets the command of the
-    current time at each of its steps."""
+    current time at each of its steps, plus ``guidance``'s offset if one is set (rgb_warp.guidance: RGB's)."""
 
-    def __init__(self, policy: Policy, q_default: np.ndarray, command, physics_dt: float):
+    def __init__(self, policy: Policy, q_default: np.ndarray, command, physics_dt: float, guidance=None):
         self.policy = policy
         self.q_default = q_default
         self.command = command if isinstance(command, CommandSchedule) else CommandSchedule.constant(command)
         self.physics_dt = physics_dt
         self.decimation = int(round(POLICY_DT / physics_dt))
+        self.guidance = guidance
         self.reset(None)
 
     def reset(self, data: mujoco.MjData | None) -> None:
@@ -29,11 +30,15 @@ class RLController:
         self.generation = 0  # how many targets the policy has produced: which prior target q_des is
         self.q_des = np.array(self.q_default, dtype=float)
         self.current_command = np.asarray(self.command.first(), dtype=float)
+        if self.guidance is not None and data is not None:
+            self.guidance.reset(data.qpos)
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
         self.stepped = self.step_count % self.decimation == 0  # a new target this step
         if self.stepped:
-            self.current_command = self.command(data.time)
+            self.current_command = np.asarray(self.command(data.time), dtype=float)
+            if self.guidance is not None:
+                self.current_command = self.current_command + self.guidance.offset(data.time, data.qpos)
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command, self.command_offset)
             self.generation += 1
         self.step_count += 1

@@ -1,0 +1,80 @@
+"""Lateral command guidance: far off its lateral reference, the prior is commanded to step back to it.
+
+A 0.02 s horizon cannot see that walking sideways is what returns a pushed robot to its line (or a standing robot
+to its spot): its lateral cost holds the robot where the push left it, and the prior alone never returns. So while
+the pelvis is more than ``deadband`` off the task's lateral reference (the ``lateral_position`` term's ``y_des``,
+by default the start y), the prior's command gets a lateral velocity toward it, ``gain`` per metre beyond the
+deadband, at most ``max_speed``, turned into the pelvis' heading frame; the gait clock follows the command the
+policy sees (a standing robot steps). The prior does the stepping it was trained for; within the deadband the
+command is the task's, bit for bit (measured: the paper's walk stays within 0.066 m of its line).
+
+Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
+prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no
+trigonometry): one episode and a batch of them compute the same bits.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from rgb_warp.options import nonnegative, option
+from rgb_warp.tasks import reference_at
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    gain: float = option(1.5, flags=("--guidance-gain",), parse=nonnegative,
+                         help="[1/s] lateral velocity commanded per metre beyond the deadband; 0: off")
+    deadband: float = option(0.05, flags=("--guidance-deadband",), parse=nonnegative,
+                             help="[m] no guidance within this distance of the lateral reference")
+    max_speed: float = option(0.5, flags=("--guidance-max-speed",), parse=nonnegative,
+                              help="[m/s] the largest lateral velocity commanded")
+
+    def __post_init__(self):
+        if not all(math.isfinite(v) and v >= 0 for v in (self.gain, self.deadband, self.max_speed)):
+            raise ValueError(f"guidance gain, deadband and max speed must be finite numbers >= 0, got {self}")
+
+    @property
+    def enabled(self) -> bool:
+        return self.gain > 0 and self.max_speed > 0
+
+
+def lateral_reference(task):
+    """The task's lateral reference (a number, a PiecewiseLinear, or None: the start y), or False if the task has
+    no lateral_position term (nothing to guide toward)."""
+    if "lateral_position" not in task.costs:
+        return False
+    return task.param("lateral_position", "y_des", None)
+
+
+def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor) -> torch.Tensor:
+    """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now."""
+    offset = qpos[:, 1] - line
+    beyond = torch.sign(offset) * torch.relu(offset.abs() - config.deadband)
+    speed = (-config.gain * beyond).clamp(-config.max_speed, config.max_speed)  # world-frame lateral velocity
+    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+    forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part
+    norm = torch.sqrt(forward_x * forward_x + forward_y * forward_y).clamp_min(1e-9)
+    cos, sin = forward_x / norm, forward_y / norm
+    return torch.stack([sin * speed, cos * speed, torch.zeros_like(speed)], dim=-1)  # world (0, v) in the heading frame
+
+
+class EpisodeGuidance:
+    """One episode's guidance (RLController.guidance): ``offset(data)`` -> [3] at the prior's steps."""
+
+    def __init__(self, config: GuidanceConfig, reference):
+        self.config, self.reference = config, reference
+        self.start_y = 0.0
+
+    def reset(self, qpos: np.ndarray) -> None:
+        self.start_y = float(qpos[1])
+
+    def line(self, t: float) -> float:
+        return float(reference_at(self.reference, np.array([t]), self.start_y)[0])
+
+    def offset(self, t: float, qpos: np.ndarray) -> np.ndarray:
+        line = torch.tensor([self.line(t)], dtype=torch.float64)
+        return command_offsets(self.config, torch.as_tensor(qpos, dtype=torch.float64)[None], line)[0].numpy()

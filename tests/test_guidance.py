@@ -1,0 +1,91 @@
+"""Lateral command guidance: far off its line, RGB's prior is commanded back to it; within the deadband the command
+is the task's; one episode and a batch compute the same commands and gait phases."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.config import LoopConfig
+from rgb_warp.disturbances import Push
+from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.guidance import GuidanceConfig, command_offsets, lateral_reference
+from rgb_warp.loop import run_task
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.prior import BatchGaitClock, GaitClock
+from rgb_warp.robustness import RobustnessConfig
+from rgb_warp.tasks import get_task, turn
+
+CONFIG = GuidanceConfig(gain=2.0, deadband=0.1, max_speed=0.5)
+OFF = RobustnessConfig(guidance=GuidanceConfig(gain=0.0))
+
+
+def _qpos(y: float, yaw: float) -> torch.Tensor:
+    q = torch.zeros(36, dtype=torch.float64)
+    q[1], q[3], q[6] = y, math.cos(yaw / 2), math.sin(yaw / 2)
+    return q
+
+
+def test_offsets_point_back_to_the_line_in_the_heading_frame():
+    qpos = torch.stack([_qpos(0.05, 0.0), _qpos(0.3, 0.0), _qpos(-0.3, math.pi / 2), _qpos(2.0, 0.0)])
+    offsets = command_offsets(CONFIG, qpos, torch.zeros(4, dtype=torch.float64))
+    assert torch.equal(offsets[0], torch.zeros(3, dtype=torch.float64))  # within the deadband: exactly none
+    torch.testing.assert_close(offsets[1], torch.tensor([0.0, -0.4, 0.0], dtype=torch.float64))  # 2 x 0.2 m, to -y
+    # facing +y, 0.3 m to the right of the line: back to +y is straight ahead
+    torch.testing.assert_close(offsets[2], torch.tensor([0.4, 0.0, 0.0], dtype=torch.float64), atol=1e-12, rtol=0)
+    assert offsets[3, 1].item() == pytest.approx(-0.5)  # at most max_speed
+
+
+def test_bad_guidance_settings_are_refused():
+    with pytest.raises(ValueError, match="guidance"):
+        GuidanceConfig(gain=-1.0)
+    with pytest.raises(ValueError, match="guidance"):
+        GuidanceConfig(deadband=math.nan)
+
+
+def test_only_tasks_with_a_lateral_reference_are_guided():
+    assert lateral_reference(get_task("straight_walk")) is None  # the start y
+    assert lateral_reference(get_task("squat")) is False and lateral_reference(turn(0.5)) is False
+
+
+def test_the_batch_clock_follows_the_episode_clock_bit_for_bit():
+    commands = [(0.0, 0.0, 0.0)] * 3 + [(0.0, 0.3, 0.0)] * 60 + [(0.0, 0.005, 0.0)] * 2 + [(1.0, -0.2, 0.1)] * 80
+    single, batch = GaitClock(), BatchGaitClock(1, "cpu")
+    for command in commands:
+        expected = single.update(np.array(command))
+        got = batch.update(torch.tensor([command], dtype=torch.float64))[0].numpy()
+        np.testing.assert_array_equal(expected, got)
+
+
+@pytest.fixture(scope="module")
+def fast_setup(assets):
+    return load_setup("fastsac", assets, planner=planner_options("fast"))
+
+
+def test_a_pushed_standing_robot_steps_back_and_a_batch_equals_its_episodes(fast_setup):
+    """FastSAC standing, 30 N s to the left at 0.5 s: guided RGB steps back toward its spot (the gait clock starts),
+    without guidance it stays where the push left it; the batch of both equals the episodes one by one."""
+    stand = replace(get_task("stand"), duration=2.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    config = MPPIConfig(num_samples=8)
+    guided = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
+                                                        LoopConfig(mode="sync")), stand, seed=0)
+    batch = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config)[0].trajectory
+    unguided = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=OFF)[0].trajectory
+    np.testing.assert_array_equal(guided.qpos, batch.qpos)
+    assert not guided.fell and not unguided.fell
+    peak = guided.base_pos[:, 1].max()
+    assert peak > 0.25  # the push moved it
+    assert guided.base_pos[-1, 1] < unguided.base_pos[-1, 1] - 0.1
+
+
+def test_pure_rl_and_the_paper_walk_are_not_guided(fast_setup):
+    walk = replace(get_task("straight_walk"), duration=0.6)
+    rl = make_controller(fast_setup, walk, "rl")
+    rgb = make_controller(fast_setup, walk, "rgb", MPPIConfig(num_samples=4), "mujoco", LoopConfig(mode="sync"))
+    assert rl.guidance is None and rgb.prior.guidance is not None
+    off = make_controller(fast_setup, walk, "rgb", MPPIConfig(num_samples=4), "mujoco", LoopConfig(mode="sync"), OFF)
+    on_run, off_run = (run_task(fast_setup.world, c, walk, seed=0) for c in (rgb, off))
+    assert np.abs(on_run.base_pos[:, 1]).max() < GuidanceConfig().deadband  # never beyond the deadband: the same walk
+    np.testing.assert_array_equal(on_run.qpos, off_run.qpos)
