@@ -50,6 +50,27 @@ def lateral_reference(task):
     return task.param("lateral_position", "y_des", None)
 
 
+COMMAND_KEYS = ("lin_vel_x", "lin_vel_y", "ang_vel_yaw")
+
+
+def command_limits(command_ranges: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """The policy's trained command ranges (ONNX metadata ``command_ranges``; a missing one: unbounded) as
+    (low [3], high [3]) float64: a guided command stays inside them."""
+    ranges = [command_ranges.get(key, (-math.inf, math.inf)) for key in COMMAND_KEYS]
+    return (torch.tensor([float(r[0]) for r in ranges], dtype=torch.float64),
+            torch.tensor([float(r[1]) for r in ranges], dtype=torch.float64))
+
+
+def guided_commands(config: GuidanceConfig, command: torch.Tensor, qpos: torch.Tensor, line: torch.Tensor,
+                    limits: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+    """[E, 3] the task's command [E, 3] plus the guidance's offset, which never carries it beyond the policy's
+    command ranges (a robot turned by a push would otherwise be asked for vx > 1); no offset: the command itself."""
+    low, high = (x.to(command.device) for x in limits)
+    offset = command_offsets(config, qpos, line)
+    offset = torch.minimum(torch.maximum(offset, (low - command).clamp(max=0)), (high - command).clamp(min=0))
+    return command + offset
+
+
 def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor) -> torch.Tensor:
     """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now."""
     offset = qpos[:, 1] - line
@@ -63,10 +84,10 @@ def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tens
 
 
 class EpisodeGuidance:
-    """One episode's guidance (RLController.guidance): ``offset(data)`` -> [3] at the prior's steps."""
+    """One episode's guidance (RLController.guidance): ``command(t, task command, qpos)`` at the prior's steps."""
 
-    def __init__(self, config: GuidanceConfig, reference):
-        self.config, self.reference = config, reference
+    def __init__(self, config: GuidanceConfig, reference, limits: tuple[torch.Tensor, torch.Tensor]):
+        self.config, self.reference, self.limits = config, reference, limits
         self.start_y = 0.0
 
     def reset(self, qpos: np.ndarray) -> None:
@@ -75,6 +96,7 @@ class EpisodeGuidance:
     def line(self, t: float) -> float:
         return float(reference_at(self.reference, np.array([t]), self.start_y)[0])
 
-    def offset(self, t: float, qpos: np.ndarray) -> np.ndarray:
+    def command(self, t: float, command: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+        as_row = lambda x: torch.as_tensor(np.asarray(x, dtype=float))[None]
         line = torch.tensor([self.line(t)], dtype=torch.float64)
-        return command_offsets(self.config, torch.as_tensor(qpos, dtype=torch.float64)[None], line)[0].numpy()
+        return guided_commands(self.config, as_row(command), as_row(qpos), line, self.limits)[0].numpy()

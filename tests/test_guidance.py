@@ -11,7 +11,7 @@ from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller, planner_options
-from rgb_warp.guidance import GuidanceConfig, command_offsets, lateral_reference
+from rgb_warp.guidance import GuidanceConfig, command_limits, command_offsets, guided_commands, lateral_reference
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import BatchGaitClock, GaitClock
@@ -36,6 +36,20 @@ def test_offsets_point_back_to_the_line_in_the_heading_frame():
     # facing +y, 0.3 m to the right of the line: back to +y is straight ahead
     torch.testing.assert_close(offsets[2], torch.tensor([0.4, 0.0, 0.0], dtype=torch.float64), atol=1e-12, rtol=0)
     assert offsets[3, 1].item() == pytest.approx(-0.5)  # at most max_speed
+
+
+def test_a_guided_command_stays_within_the_policy_command_ranges():
+    """Turned 60 deg toward its line by a push, 1 m off: the offset has a forward part, but vx stays at 1 (the
+    policy's range); the lateral part is kept; a zero offset leaves even an out-of-range command as it is."""
+    limits = command_limits({"lin_vel_x": [-1.0, 1.0], "lin_vel_y": [-1.0, 1.0], "ang_vel_yaw": [-1.0, 1.0]})
+    qpos = torch.stack([_qpos(1.0, -math.pi / 3), _qpos(0.0, 0.0)])
+    command = torch.tensor([[1.0, 0.0, 0.0], [1.2, 0.0, 0.0]], dtype=torch.float64)
+    guided = guided_commands(CONFIG, command, qpos, torch.zeros(2, dtype=torch.float64), limits)
+    offset = command_offsets(CONFIG, qpos[:1], torch.zeros(1, dtype=torch.float64))[0]
+    assert offset[0] > 0.3 and guided[0, 0].item() == 1.0
+    assert guided[0, 1].item() == pytest.approx(offset[1].item())
+    assert torch.equal(guided[1], command[1])
+    assert torch.isinf(command_limits({})[1]).all()  # a policy without ranges: unbounded
 
 
 def test_bad_guidance_settings_are_refused():

@@ -25,7 +25,7 @@ from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
-from rgb_warp.guidance import command_offsets, lateral_reference
+from rgb_warp.guidance import command_limits, guided_commands, lateral_reference
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
 from rgb_warp.prior import POLICY_DT, BatchGaitClock
@@ -159,7 +159,8 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
         mppi.reset(np.stack([s.qpos for s in starts]))
     robustness = robustness or RobustnessConfig()
     guided = active and robustness.guidance.enabled and lateral_reference(tasks[0]) is not False
-    guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device)) if guided else None
+    guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device),
+                command_limits(setup.policy.meta.command_ranges)) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
     loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, 1.0 / replan_rate, warm_start, E,
                  device)
@@ -182,7 +183,7 @@ class _Loop:
     def __init__(self, worlds, prior, planner, gate, commands, guidance, dt, decimation, replan_period, warm_start,
                  E, device):
         self.worlds, self.prior, self.planner, self.gate = worlds, prior, planner, gate
-        self.commands, self.guidance = commands, guidance  # guidance: (GuidanceConfig, lines [K, E]) or None
+        self.commands, self.guidance = commands, guidance  # guidance: (GuidanceConfig, lines [K, E], limits) or None
         self.clock = BatchGaitClock(E, device)
         self.dt, self.decimation, self.replan_period, self.warm_start = dt, decimation, replan_period, warm_start
         self.E, self.device = E, device
@@ -235,8 +236,8 @@ class _Loop:
         """[E, 3] float64 the command each episode's prior gets at policy step k (RLController.act's)."""
         if self.guidance is None:
             return self.commands[k]
-        config, lines = self.guidance
-        return self.commands[k] + command_offsets(config, qpos.to(self.device, torch.float64), lines[k])
+        config, lines, limits = self.guidance
+        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits)
 
     def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, latest):
         """Plans for all episodes from their worlds' states; the mean is each episode's previous plan shifted to

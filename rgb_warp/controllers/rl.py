@@ -38,7 +38,7 @@ class RLController:
         if self.stepped:
             self.current_command = np.asarray(self.command(data.time), dtype=float)
             if self.guidance is not None:
-                self.current_command = self.current_command + self.guidance.offset(data.time, data.qpos)
+                self.current_command = self.guidance.command(data.time, self.current_command, data.qpos)
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command, self.command_offset)
             self.generation += 1
         self.step_count += 1
