@@ -50,7 +50,7 @@ class MPPIConfig:
                                    help="spread: lambda is multiplied by the std of each plan's sample costs")
     # robustness (the default): sigma adapts so that the weights' effective sample size stays near this fraction
     # of N, never above the configured sigma; 0: the paper's fixed sigma. See GaussianKnotSampler.
-    ess_target: float = option(0.4, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
+    ess_target: float = option(0.3, parse=float, help="adaptive sigma: target ESS as a fraction of N (0: fixed)")
     ess_rate: float = option(0.05, parse=positive(float), help="adaptive sigma: exponent of (ESS/target) per plan")
     iterations: int = option(1, parse=positive(int), help="MPPI updates per plan")
     joints: str | Sequence[str] = option("all", parse=_joints,
