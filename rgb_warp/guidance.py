@@ -4,9 +4,9 @@ A 0.02 s horizon cannot see that walking sideways is what returns a pushed robot
 to its spot): its lateral cost holds the robot where the push left it, and the prior alone never returns. So while
 the pelvis is more than ``deadband`` off the task's lateral reference (the ``lateral_position`` term's ``y_des``,
 by default the start y), the prior's command gets a lateral velocity toward it, ``gain`` per metre beyond the
-deadband, at most ``max_speed``, turned into the pelvis' heading frame; the gait clock follows the command the
-policy sees (a standing robot steps). The prior does the stepping it was trained for; within the deadband the
-command is the task's, bit for bit (measured: the paper's walk stays within 0.066 m of its line).
+deadband, at most ``max_speed``, turned into the pelvis' heading frame and kept within the policy's command
+ranges; the gait clock (a standing robot steps) and the planners' cost context (``ctx.command``) see the guided
+command. The prior takes the step it was trained for; within the deadband the command is the task's, bit for bit.
 
 Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
 prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no

@@ -159,8 +159,8 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
         mppi.reset(np.stack([s.qpos for s in starts]))
     robustness = robustness or RobustnessConfig()
     guided = active and robustness.guidance.enabled and lateral_reference(tasks[0]) is not False
-    guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device),
-                command_limits(setup.policy.meta.command_ranges)) if guided else None
+    limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
+    guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
     loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, 1.0 / replan_rate, warm_start, E,
                  device)
