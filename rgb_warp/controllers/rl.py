@@ -11,7 +11,7 @@ from rgb_warp.schedules import CommandSchedule
 
 class RLController:
     """The prior alone. ``command``: (vx, vy, wz) or a CommandSchedule; the policy gets the command of the
-    current time at each of its steps, plus ``guidance``'s offset if one is set (rgb_warp.guidance: RGB's)."""
+    current time at each of its steps; with ``guidance`` (rgb_warp.guidance, RGB's only) the guided command."""
 
     def __init__(self, policy: Policy, q_default: np.ndarray, command, physics_dt: float, guidance=None):
         self.policy = policy
