@@ -74,6 +74,11 @@ def term_defaults(name: str) -> dict:
     return {p.name: p.default for p in params if p.default is not inspect.Parameter.empty}
 
 
+def beyond_deadband(offset: torch.Tensor, deadband: float) -> torch.Tensor:
+    """The part of ``offset`` beyond +-deadband (0 within it), with the offset's sign."""
+    return torch.sign(offset) * torch.relu(offset.abs() - deadband)
+
+
 def wrap_angle(x: torch.Tensor) -> torch.Tensor:
     return torch.remainder(x + math.pi, 2 * math.pi) - math.pi
 
@@ -110,7 +115,7 @@ def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, dea
     if lookahead is not None:
         line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
         offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
-        beyond = torch.sign(offset) * torch.relu(offset.abs() - deadband)
+        beyond = beyond_deadband(offset, deadband)
         yaw_des = yaw_des - torch.atan(beyond / lookahead).clamp(-max_angle, max_angle)
     return wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from rgb_warp.costs import beyond_deadband
 from rgb_warp.options import nonnegative, option
 from rgb_warp.tasks import reference_at
 
@@ -73,8 +74,7 @@ def guided_commands(config: GuidanceConfig, command: torch.Tensor, qpos: torch.T
 
 def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor) -> torch.Tensor:
     """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now."""
-    offset = qpos[:, 1] - line
-    beyond = torch.sign(offset) * torch.relu(offset.abs() - config.deadband)
+    beyond = beyond_deadband(qpos[:, 1] - line, config.deadband)
     speed = (-config.gain * beyond).clamp(-config.max_speed, config.max_speed)  # world-frame lateral velocity
     w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
     forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part

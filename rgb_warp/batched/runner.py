@@ -206,17 +206,18 @@ class _Loop:
             qpos, qvel = self.worlds.qpos, self.worlds.qvel
             if i % self.decimation == 0:
                 k = i // self.decimation
-                command = self._command(k, qpos)
+                command = self._command(k, qpos)  # float64: the clock's arithmetic
                 phase = self.clock.update(command)
+                command = command.float()  # what the policy and the plans' cost context see
                 q_rl = self.prior.targets(qpos.to(self.device, torch.float32), qvel.to(self.device, torch.float32),
-                                          command.float(), phase.float())
+                                          command, phase.float())
                 generation += 1
             q_des = q_rl.double()
             if self.planner is not None:
                 recovering = self.gate.update(t, qvel)
                 self.recovery_steps += recovering & self.alive
                 if latest is None or t + 1e-9 >= next_plan:
-                    latest = self._plan(t, q_rl, generation, command.float(), latest)
+                    latest = self._plan(t, q_rl, generation, command, latest)
                     while next_plan <= t + 1e-9:
                         next_plan += self.replan_period
                 q_des = torch.where(recovering[:, None].to(self.device), q_des, self._apply(latest, t, q_rl))
