@@ -13,7 +13,7 @@ from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push, PushSchedule
 from rgb_warp.factory import load_setup, make_controller, planner_options
 from rgb_warp.loop import run_task
-from rgb_warp.metrics import episode_metrics
+from rgb_warp.metrics import episode_metrics, planner_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 from rgb_warp.robot import standing_state
@@ -160,3 +160,5 @@ def test_cuda_batch_walks_with_the_plan_captured(fast_setup):
     for r in results:
         m = episode_metrics(r.trajectory, walk)
         assert not m["fell"] and m["lateral_rmse"] < 0.05 and m["heading_rmse_deg"] < 1.0
+        latency = planner_metrics(r)["plan_latency_ms_median"]
+        assert 0.0 < latency < 1e3  # timed on the GPU by CUDA events

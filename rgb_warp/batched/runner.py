@@ -191,7 +191,8 @@ class _Loop:
         self.fall_step = torch.full((E,), -1, dtype=torch.long, device=worlds.device)
         self.recovery_steps = torch.zeros(E, dtype=torch.long, device=worlds.device)
         self.plan_times: list[float] = []
-        self.plan_latencies: list[float] = []  # wall s of each batch plan (CPU only)
+        self.plan_latencies: list[float] = []  # s of each batch plan: CPU wall time, or GPU time by CUDA events
+        self._plan_events: list[tuple] = []  # CUDA (start, end) per plan, read once at the end (no sync per plan)
         self.plan_stats: list[torch.Tensor] = []  # [E, 5] per plan, on the device
 
     def run(self, steps: int, progress) -> None:
@@ -249,10 +250,13 @@ class _Loop:
         if latest is not None and self.warm_start and latest.generation == generation:
             mean = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
         start = time.perf_counter()
+        start_event = _record_event(self.device)
         knots, _, stats = self.planner.plan_batch(self.worlds.start_states(t), mean.contiguous(),
                                                   prior_knots.contiguous(), command)
-        if self.device.type == "cpu":  # a CPU plan is done when it returns (a GPU one would need a host sync)
+        if self.device.type == "cpu":  # a CPU plan is done when it returns
             self.plan_latencies.append(time.perf_counter() - start)
+        else:  # a GPU plan is timed on the GPU: a host clock here would need a sync per plan
+            self._plan_events.append((start_event, _record_event(self.device)))
         self.plan_times.append(t)
         self.plan_stats.append(stats.clone())
         plan = _BatchPlan(t, knots.clone(), self.planner.knot_times_host.double().tolist(), q_rl.clone(),
@@ -268,6 +272,9 @@ class _Loop:
         return plan.table[:, step].double() + (q_rl - plan.prior_target).double()
 
     def results(self, wall: float, backend: str, graph_mode: str) -> list[EpisodeResult]:
+        if self._plan_events:
+            torch.cuda.synchronize(self.device)
+            self.plan_latencies = [start.elapsed_time(end) * 1e-3 for start, end in self._plan_events]
         fall_step, recovery_steps = self.fall_step.cpu().numpy(), self.recovery_steps.cpu().numpy()
         qpos, vel, q_des = (x.cpu().double().numpy() for x in (self.qpos, self.vel, self.q_des))
         stats = torch.stack(self.plan_stats).cpu().numpy() if self.plan_stats else np.zeros((0, self.E, 5))
@@ -292,6 +299,15 @@ class _Loop:
                                               int(s[:, 2].sum()), s[:, 0].tolist(), s[:, 4].tolist())
             out.append(result)
         return out
+
+
+def _record_event(device: torch.device):
+    """A timing event recorded on device's current stream (None on the CPU)."""
+    if device.type != "cuda":
+        return None
+    event = torch.cuda.Event(enable_timing=True)
+    event.record(torch.cuda.current_stream(device))
+    return event
 
 
 @functools.lru_cache(maxsize=1024)
