@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from rgb_warp.suite import Case, _run_job, batches, run_batch_job
+from rgb_warp.suite import Case, _run_job, batches, episode_jobs, run_batch_job
 
 
 def _set_threads() -> None:
@@ -32,9 +32,10 @@ def _batch(job):
 
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
                   gpus_per_episode: float = 0.0, cpus_per_episode: float = 1.0, progress=None,
-                  engine: str = "episodes", batch_size: int = 64, robustness=None) -> list[dict]:
-    """Every case with pure RL and with RGB, as Ray tasks (an episode each, or with engine 'batched' a batch
-    each); results in the order of run_suite's."""
+                  engine: str = "episodes", batch_size: int = 64, robustness=None,
+                  done=frozenset()) -> list[dict]:
+    """Every case with pure RL and with RGB (less the episodes in ``done``), as Ray tasks (an episode each, or
+    with engine 'batched' a batch each); results in the order of run_suite's."""
     try:
         import ray
     except ImportError as exc:
@@ -50,17 +51,19 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
                            f"{gpus_per_episode}")
     if engine == "batched":
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_batch)
-        jobs = [(kind, group, planner_config, backend, None, robustness) for kind, group in batches(cases, batch_size)]
+        jobs = [(kind, group, planner_config, backend, None, robustness) for kind, group in
+                batches(cases, batch_size, done)]
         kinds = [job[0] for job in jobs]
     else:
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
-        jobs = [(case, kind, planner_config, backend, robustness) for case in cases for kind in ("rl", "rgb")]
+        jobs = [(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
         kinds = [job[1] for job in jobs]
     # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
     gpu_free = engine != "batched" or backend != "warp"
     index = {(task.options(num_gpus=0) if kind == "rl" and gpu_free else task).remote(job): k
              for k, (kind, job) in enumerate(zip(kinds, jobs))}
     results: list[list[dict] | None] = [None] * len(jobs)
+    total = len(episode_jobs(cases, done))
     pending, finished = list(index), 0
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
@@ -69,5 +72,5 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
         for record in results[k]:
             finished += 1
             if progress:
-                progress(finished, 2 * len(cases), record)
+                progress(finished, total, record)
     return [record for records in results for record in records]

@@ -131,17 +131,36 @@ def _run_job(job):
 ENGINES = ("episodes", "batched")
 
 
+KINDS = ("rl", "rgb")
+
+
+def run_key(case: Case, kind: str) -> tuple:
+    """An episode's identity in a suite; record_key gives the same for its record."""
+    return case.prior, case.task.name, case.push, case.seed, kind
+
+
+def record_key(record: dict) -> tuple:
+    return record["policy"], record["experiment"], record["push"], record["seed"], record["controller"]
+
+
+def episode_jobs(cases: list[Case], done=frozenset()) -> list[tuple[Case, str]]:
+    """(case, kind) of every episode the suite runs, pure RL and RGB, less those whose run_key is in done (the
+    episodes a resumed suite already has)."""
+    return [(case, kind) for case in cases for kind in KINDS if run_key(case, kind) not in done]
+
+
 def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
-              engine: str = "episodes", batch_size: int = 64, robustness=None) -> list:
-    """Every case with pure RL and with RGB; returns the metrics of all episodes. engine 'batched': the cases
-    that can share a batch (prior, duration, cost structure) run batch_size at a time (rgb_warp.batched)."""
+              engine: str = "episodes", batch_size: int = 64, robustness=None, done=frozenset()) -> list:
+    """Every case with pure RL and with RGB (less the episodes in ``done``, see episode_jobs); returns the
+    metrics of the episodes run. engine 'batched': the cases that can share a batch (prior, duration, cost
+    structure) run batch_size at a time (rgb_warp.batched)."""
     if engine not in ENGINES:
         raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
-        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness)
-    jobs = [(case, kind, planner_config, backend, robustness) for case in cases for kind in ("rl", "rgb")]
+        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done)
+    jobs = [(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
     if workers <= 1:
         results = []
         for job in jobs:
@@ -162,13 +181,15 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
     return results
 
 
-def batches(cases: list[Case], batch_size: int) -> list[tuple[str, list[Case]]]:
-    """(kind, cases) groups that can run as one batch each: same prior, duration and cost structure."""
+def batches(cases: list[Case], batch_size: int, done=frozenset()) -> list[tuple[str, list[Case]]]:
+    """(kind, cases) groups that can run as one batch each: same prior, duration and cost structure; pure RL's
+    first. Episodes in ``done`` are left out (episode_jobs)."""
     from rgb_warp.batched.runner import cost_signature
 
     groups: dict[tuple, list[Case]] = {}
-    for kind in ("rl", "rgb"):
-        for case in cases:
+    jobs = episode_jobs(cases, done)
+    for kind in KINDS:
+        for case in (case for case, k in jobs if k == kind):
             key = (kind, case.prior, case.task.duration, cost_signature(case.task) if kind == "rgb" else ())
             groups.setdefault(key, []).append(case)
     return [(key[0], group[i:i + batch_size]) for key, group in groups.items()
@@ -192,11 +213,11 @@ def run_batch_job(kind: str, group: list[Case], planner_config, backend: str = "
 
 
 def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
-                      progress=None, robustness=None) -> list:
+                      progress=None, robustness=None, done=frozenset()) -> list:
     """The suite's episodes in batches (rgb_warp.batched.run_batch)."""
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-    jobs = batches(cases, batch_size)
+    jobs = batches(cases, batch_size, done)
     total, results = sum(len(group) for _, group in jobs), []
     for kind, group in jobs:
         for record in run_batch_job(kind, group, planner_config, backend, robustness=robustness):
@@ -213,12 +234,12 @@ def tracking_key(task: Task) -> str | None:
 def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
     """Per cell: survival of RL and RGB, the tracking metric's mean over surviving episodes, and whether it holds."""
     cells: dict[tuple, dict] = {}
-    by_key = {(r["policy"], r["experiment"], r["push"], r["seed"], r["controller"]): r for r in runs}
+    by_key = {record_key(r): r for r in runs}
     for case in cases:
         cell = cells.setdefault(case.cell, {"prior": case.prior, "task": case.task.name, "push": case.push,
                                             "metric": tracking_key(case.task), "rl": [], "rgb": []})
-        for kind in ("rl", "rgb"):
-            cell[kind].append(by_key[(case.prior, case.task.name, case.push, case.seed, kind)])
+        for kind in KINDS:
+            cell[kind].append(by_key[run_key(case, kind)])
     rows = []
     for cell in cells.values():
         row = {k: cell[k] for k in ("prior", "task", "push", "metric")}

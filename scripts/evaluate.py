@@ -20,7 +20,7 @@ from pathlib import Path
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
 from rgb_warp.robustness import RobustnessConfig
-from rgb_warp.suite import ENGINES, SUITES, heat_map, markdown_table, run_suite, verdicts
+from rgb_warp.suite import ENGINES, KINDS, SUITES, heat_map, markdown_table, record_key, run_key, run_suite, verdicts
 
 
 def main(argv=None) -> int:
@@ -36,6 +36,8 @@ def main(argv=None) -> int:
     p.add_argument("--batch-size", type=positive(int), default=64, help="episodes per batch (batched engine)")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the episodes in <out>/runs.jsonl (a suite cut short, same settings) and run the rest")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
     cluster.add_argument("--ray", action="store_true", help="run the episodes on Ray (local unless --ray-address)")
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
@@ -61,14 +63,30 @@ def main(argv=None) -> int:
     cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
     if args.priors:
         cases = [c for c in cases if c.prior in args.priors]
+    if args.resume and args.out is None:
+        p.error("--resume needs --out: the folder of the suite to go on with")
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
+    settings = {"suite": args.suite, "seeds": args.seeds, "planner": asdict(planner),
+                "robustness": asdict(robustness), "backend": args.backend}
+    try:
+        earlier = earlier_runs(out, settings) if args.resume else []
+    except ValueError as exc:
+        p.error(str(exc))
+    wanted = {run_key(case, kind) for case in cases for kind in KINDS}
+    kept = [r for r in earlier if record_key(r) in wanted]  # others (e.g. another prior's) stay in the file
+    (out / "settings.json").write_text(json.dumps(settings, indent=1, default=str))
+    done = frozenset(record_key(r) for r in kept)
     where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
         (f" (batches of {args.batch_size})" if engine == "batched" else "")
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}", flush=True)
+    if args.resume:
+        print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}", flush=True)
     start = time.perf_counter()
 
     partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)
+    for record in earlier:
+        partial.write(json.dumps(record) + "\n")
 
     def progress(done, total, r):
         partial.write(json.dumps(r) + "\n")
@@ -82,12 +100,13 @@ def main(argv=None) -> int:
 
             gpus = args.gpus_per_episode if args.gpus_per_episode is not None else float(args.backend == "warp")
             runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress,
-                                 engine=engine, batch_size=args.batch_size, robustness=robustness)
+                                 engine=engine, batch_size=args.batch_size, robustness=robustness, done=done)
         else:
             runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size,
-                             robustness)
+                             robustness, done)
     finally:
         partial.close()
+    runs = kept + runs
     rows = verdicts(cases, runs)
     table = markdown_table(rows)
     holds = sum(r["holds"] for r in rows)
@@ -102,6 +121,21 @@ def main(argv=None) -> int:
     heat_map(rows, out / "suite.png")
     print(f"results in {out.resolve()}")
     return 0
+
+
+def earlier_runs(out: Path, settings: dict) -> list[dict]:
+    """The episodes of <out>/runs.jsonl (one per episode); refused when the folder's suite ran with other settings
+    (its settings.json), since mixing them would make a table of two different controllers."""
+    saved = out / "settings.json"
+    if not saved.exists() or not (out / "runs.jsonl").exists():
+        raise ValueError(f"--resume: {out} has no settings.json and runs.jsonl of an earlier suite")
+    earlier = json.loads(saved.read_text())
+    now = json.loads(json.dumps(settings, default=str))
+    if earlier != now:
+        changed = sorted(k for k in now if earlier.get(k) != now[k])
+        raise ValueError(f"--resume: {out} ran with other settings ({', '.join(changed)} differ)")
+    lines = (out / "runs.jsonl").read_text().splitlines()
+    return list({record_key(r): r for r in map(json.loads, filter(str.strip, lines))}.values())
 
 
 if __name__ == "__main__":

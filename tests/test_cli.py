@@ -100,3 +100,28 @@ def test_planner_threads_auto_is_one_off_the_gpu():
     assert resolve_loop(LoopConfig(mode="async"), "mujoco").planner_threads == 1
     assert resolve_loop(LoopConfig(mode="sync"), "warp").planner_threads == 1
     assert resolve_loop(LoopConfig(mode="async", planner_threads=3), "mujoco").planner_threads == 3
+
+
+def _evaluate(*args):
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--suite", "smoke", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
+    """--resume keeps the episodes a folder has and runs only the missing ones; other settings are refused."""
+    first = _evaluate("-N", "8", "--out", str(tmp_path))
+    assert first.returncode == 0, first.stderr[-2000:]
+    table = (tmp_path / "suite.md").read_text()
+    lines = (tmp_path / "runs.jsonl").read_text().splitlines()
+    assert len(lines) == 2  # the smoke case, RL and RGB
+    (tmp_path / "runs.jsonl").write_text(lines[0] + "\n")  # as if cut short after pure RL's episode
+    resumed = _evaluate("-N", "8", "--out", str(tmp_path), "--resume")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "resumed: 1 episodes kept" in resumed.stdout and resumed.stdout.count("  [1/1] ") == 1
+    assert " rgb: " in resumed.stdout and " rl: " not in resumed.stdout  # only the missing episode ran
+    assert (tmp_path / "suite.md").read_text().split("\n\n")[0] == table.split("\n\n")[0]  # the same cells
+    assert len((tmp_path / "runs.jsonl").read_text().splitlines()) == 2
+    other = _evaluate("-N", "16", "--out", str(tmp_path), "--resume")
+    assert other.returncode == 2 and "ran with other settings (planner differ)" in other.stderr
+    nowhere = _evaluate("--resume")
+    assert nowhere.returncode == 2 and "--resume needs --out" in nowhere.stderr
