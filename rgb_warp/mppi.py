@@ -22,7 +22,7 @@ from rgb_warp.rollout_prior import (
     closed_loop_rollout,
     policy_steps,
 )
-from rgb_warp.sampling import GaussianKnotSampler
+from rgb_warp.sampling import NOISE_KINDS, GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
 TEMPERATURE_MODES = ("absolute", "spread")
@@ -43,6 +43,9 @@ class MPPIConfig:
     num_knots: int = option(2, flags=("--knots",), parse=positive(int), help="H")
     interpolation: str = option("cubic", choices=spline.KINDS)
     sigma: float | Sequence[float] = option(0.2, parse=positive(float), help="knot noise std [rad], all sampled joints")
+    # mirrored: +-e pairs (antithetic), which leave no random jitter on the executed targets in directions the
+    # costs do not see (measured: the walk keeps the prior's speed); independent: the paper's
+    noise: str = option("mirrored", choices=NOISE_KINDS, help="knot noise: +-e pairs (mirrored) or independent")
     temperature: float = option(0.01, flags=("--temperature", "--lambda"), parse=positive(float), help="lambda")
     # "absolute": lambda as given (the paper); "spread": lambda x std of the finite costs of each plan,
     # which keeps the weighting's sharpness independent of the cost scale of a task
@@ -78,6 +81,8 @@ class MPPIConfig:
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
+        if self.noise not in NOISE_KINDS:
+            raise ValueError(f"noise must be one of {NOISE_KINDS}, got {self.noise!r}")
         if self.temperature_mode not in TEMPERATURE_MODES:
             raise ValueError(f"temperature_mode must be one of {TEMPERATURE_MODES}, got {self.temperature_mode!r}")
         if self.iterations < 1:
@@ -272,7 +277,8 @@ class KnotMPPI:
         self.generator = self.generators[0]
         if sampler is None:
             sampler = GaussianKnotSampler(sigma, config.num_samples, self.generators,
-                                          config.ess_target * config.num_samples, config.ess_rate)
+                                          config.ess_target * config.num_samples, config.ess_rate,
+                                          noise=config.noise)
         self.sampler = sampler
         if update is None:
             update = MPPIUpdate(config.temperature, config.temperature_mode)

@@ -38,6 +38,7 @@ def test_diverged_samples_get_no_weight():
         ({"num_knots": 0}, "num_knots"),
         ({"interpolation": "quintic"}, "interpolation"),
         ({"iterations": 0}, "iterations"),
+        ({"noise": "sobol"}, "noise"),
     ],
 )
 def test_invalid_config_rejected(kwargs, match):
@@ -105,6 +106,19 @@ def test_equal_costs_near_a_limit_do_not_drift():
     mean = torch.tensor([[0.95, 0.0, -0.95]] * 2)
     plan = planner.plan(STATE, mean)
     torch.testing.assert_close(plan.knots, mean, atol=0.02, rtol=0)
+
+
+def test_mirrored_noise_comes_in_pairs_that_cancel_where_the_cost_is_symmetric():
+    """noise 'mirrored': samples 1..N-1 are +e/-e pairs, so a cost blind to the sign of the perturbation (here
+    |q|^2 around the mean) gives no update at all; independent noise leaves a random jitter there."""
+    symmetric = lambda r, ctx: (r.qpos ** 2).sum(dim=(1, 2))  # noqa: E731
+    mirrored = _planner(N=9, noise="mirrored", temperature=0.1, cost=symmetric)
+    eps = mirrored.sampler(torch.zeros(2, 3))
+    assert torch.all(eps[0] == 0) and torch.equal(eps[1:5], -eps[5:9]) and eps[1:].std() > 0.1
+    torch.testing.assert_close(mirrored.plan(STATE, torch.zeros(2, 3)).knots, torch.zeros(2, 3), atol=1e-6, rtol=0)
+    independent = _planner(N=9, noise="independent", temperature=0.1, cost=symmetric)
+    assert independent.plan(STATE, torch.zeros(2, 3)).knots.abs().max() > 0.02
+    assert _planner(N=8, noise="mirrored").sampler(torch.zeros(2, 3)).shape == (8, 2, 3)  # even N: one unpaired
 
 
 def test_update_moves_toward_low_cost():
