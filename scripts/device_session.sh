@@ -64,7 +64,7 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
     # the full grid, resumable across calls: carry the last call's folder as results/full_prev (--resume)
     grid) resume=""; if [ -f $REPO/results/full_prev/runs.jsonl ]; then cp -r $REPO/results/full_prev $OUT/full; resume=--resume; fi
-      timeout ${SUITE_TIMEOUT:-560} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} $resume --out $OUT/full > $OUT/full.log 2>&1
+      timeout ${SUITE_TIMEOUT:-560} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} ${GRID_ARGS:-} $resume --out $OUT/full > $OUT/full.log 2>&1
       echo "-- rc $? ($(date +%T)): $(wc -l < $OUT/full/runs.jsonl) episodes"; grep -E "resumed|RGB >=|Error" $OUT/full.log | tail -3 ;;
     *) echo "unknown step $step" ;;
   esac
