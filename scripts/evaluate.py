@@ -36,6 +36,8 @@ def main(argv=None) -> int:
     p.add_argument("--batch-size", type=positive(int), default=64, help="episodes per batch (batched engine)")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
+    p.add_argument("--tasks", nargs="+", help="only these tasks (names as in suite.md, e.g. turn_+0.50 squat)")
+    p.add_argument("--pushes", nargs="+", help="only pushes whose label starts so (e.g. none, 'left 40')")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes in <out>/runs.jsonl (a suite cut short, same settings) and run the rest")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
@@ -61,8 +63,10 @@ def main(argv=None) -> int:
     if args.suite == "smoke" and args.seeds is not None:
         p.error("--seeds: the smoke suite has one seed")
     cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
-    if args.priors:
-        cases = [c for c in cases if c.prior in args.priors]
+    try:
+        cases = select(cases, args.priors, args.tasks, args.pushes)
+    except ValueError as exc:
+        p.error(str(exc))
     if args.resume and args.out is None:
         p.error("--resume needs --out: the folder of the suite to go on with")
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
@@ -121,6 +125,22 @@ def main(argv=None) -> int:
     heat_map(rows, out / "suite.png")
     print(f"results in {out.resolve()}")
     return 0
+
+
+def select(cases, priors=None, tasks=None, pushes=None):
+    """The cases of a slice of the grid; a filter that matches nothing is refused (a typo would run nothing)."""
+    for name, wanted, label in (("--priors", priors, lambda c: c.prior), ("--tasks", tasks, lambda c: c.task.name)):
+        if wanted:
+            unknown = sorted(set(wanted) - {label(c) for c in cases})
+            if unknown:
+                raise ValueError(f"{name}: {unknown} not in this suite (it has {sorted({label(c) for c in cases})})")
+            cases = [c for c in cases if label(c) in wanted]
+    if pushes:
+        unmatched = [w for w in pushes if not any(c.push.startswith(w) for c in cases)]
+        if unmatched:
+            raise ValueError(f"--pushes: {unmatched} match no push label of this suite")
+        cases = [c for c in cases if any(c.push.startswith(w) for w in pushes)]
+    return cases
 
 
 def earlier_runs(out: Path, settings: dict) -> list[dict]:

@@ -102,9 +102,18 @@ def test_planner_threads_auto_is_one_off_the_gpu():
     assert resolve_loop(LoopConfig(mode="async", planner_threads=3), "mujoco").planner_threads == 3
 
 
-def _evaluate(*args):
-    return subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--suite", "smoke", *args],
+def _evaluate(*args, suite="smoke"):
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--suite", suite, *args],
                           capture_output=True, text=True, timeout=600)
+
+
+def test_suite_slices_are_checked_before_anything_runs(tmp_path):
+    """--tasks / --pushes select a slice of a grid; a name that matches nothing is an error, not an empty run."""
+    typo = _evaluate("--tasks", "trun_+0.50", "--out", str(tmp_path), suite="full")
+    assert typo.returncode == 2 and "['trun_+0.50'] not in this suite" in typo.stderr and "turn_+0.50" in typo.stderr
+    nothing = _evaluate("--pushes", "up", "--out", str(tmp_path), suite="full")
+    assert nothing.returncode == 2 and "--pushes: ['up'] match no push label" in nothing.stderr
+    assert not (tmp_path / "runs.jsonl").exists()
 
 
 def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
