@@ -10,7 +10,7 @@ from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
 from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, resolve_loop
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
-from rgb_warp.guidance import EpisodeGuidance, command_limits, lateral_reference
+from rgb_warp.guidance import EpisodeGuidance, command_limits, guides, lateral_reference
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prior import Policy
 from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
@@ -92,10 +92,9 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     robustness = robustness or RobustnessConfig()
     config = planner or MPPIConfig()
     active = kind == "rgb" and not task.cost().empty
-    reference = lateral_reference(task)
-    guided = active and robustness.guidance.enabled and reference is not False and not config.prior_in_loop
+    guided = active and guides(robustness.guidance, task) and not config.prior_in_loop
     limits = command_limits(setup.policy.meta.command_ranges)
-    guidance = EpisodeGuidance(robustness.guidance, reference, limits) if guided else None
+    guidance = EpisodeGuidance(robustness.guidance, lateral_reference(task), limits) if guided else None
     prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep, guidance)
     if kind == "rl":
         return prior

@@ -43,11 +43,14 @@ class GuidanceConfig:
         return self.gain > 0 and self.max_speed > 0
 
 
+def guides(config: GuidanceConfig, task) -> bool:
+    """Whether RGB's prior is guided on ``task``: guidance is on and the task has a lateral_position term (a
+    reference to guide toward)."""
+    return config.enabled and "lateral_position" in task.costs
+
+
 def lateral_reference(task):
-    """The task's lateral reference (a number, a PiecewiseLinear, or None: the start y), or False if the task has
-    no lateral_position term (nothing to guide toward)."""
-    if "lateral_position" not in task.costs:
-        return False
+    """The lateral_position term's y_des: a number, a PiecewiseLinear, or None (the start y)."""
     return task.param("lateral_position", "y_des", None)
 
 

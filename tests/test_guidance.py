@@ -11,12 +11,19 @@ from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller, planner_options
-from rgb_warp.guidance import GuidanceConfig, command_limits, command_offsets, guided_commands, lateral_reference
+from rgb_warp.guidance import (
+    GuidanceConfig,
+    command_limits,
+    command_offsets,
+    guided_commands,
+    guides,
+    lateral_reference,
+)
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import BatchGaitClock, GaitClock
 from rgb_warp.robustness import RobustnessConfig
-from rgb_warp.tasks import get_task, turn
+from rgb_warp.tasks import get_task, lane_change, turn
 
 CONFIG = GuidanceConfig(gain=2.0, deadband=0.1, max_speed=0.5)
 OFF = RobustnessConfig(guidance=GuidanceConfig(gain=0.0))
@@ -60,8 +67,11 @@ def test_bad_guidance_settings_are_refused():
 
 
 def test_only_tasks_with_a_lateral_reference_are_guided():
-    assert lateral_reference(get_task("straight_walk")) is None  # the start y
-    assert lateral_reference(get_task("squat")) is False and lateral_reference(turn(0.5)) is False
+    on = GuidanceConfig()
+    assert guides(on, get_task("straight_walk")) and lateral_reference(get_task("straight_walk")) is None  # start y
+    assert lateral_reference(lane_change(0.3)) is not None
+    assert not guides(on, get_task("squat")) and not guides(on, turn(0.5))
+    assert not guides(GuidanceConfig(gain=0.0), get_task("straight_walk"))
 
 
 def test_the_batch_clock_follows_the_episode_clock_bit_for_bit():

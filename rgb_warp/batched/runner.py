@@ -25,7 +25,7 @@ from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
-from rgb_warp.guidance import command_limits, guided_commands, lateral_reference
+from rgb_warp.guidance import command_limits, guided_commands, guides, lateral_reference
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
 from rgb_warp.prior import POLICY_DT, BatchGaitClock
@@ -158,7 +158,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     if mppi is not None:
         mppi.reset(np.stack([s.qpos for s in starts]))
     robustness = robustness or RobustnessConfig()
-    guided = active and robustness.guidance.enabled and lateral_reference(tasks[0]) is not False
+    guided = active and guides(robustness.guidance, tasks[0])  # the batch's tasks share their cost terms
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
