@@ -66,9 +66,9 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
     total = len(episode_jobs(cases, done))
     pending, finished = list(index), 0
     while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        k = index[done[0]]
-        results[k] = ray.get(done[0])
+        ready, pending = ray.wait(pending, num_returns=1)
+        k = index[ready[0]]
+        results[k] = ray.get(ready[0])
         for record in results[k]:
             finished += 1
             if progress:
