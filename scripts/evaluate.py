@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         p.error("--resume needs --out: the folder of the suite to go on with")
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    settings = {"suite": args.suite, "seeds": args.seeds, "planner": asdict(planner),
+    settings = {"suite": args.suite, "seeds": sorted({c.seed for c in cases}), "planner": asdict(planner),
                 "robustness": asdict(robustness), "backend": args.backend}
     try:
         earlier = earlier_runs(out, settings) if args.resume else []
