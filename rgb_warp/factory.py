@@ -92,7 +92,7 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     robustness = robustness or RobustnessConfig()
     config = planner or MPPIConfig()
     active = kind == "rgb" and not task.cost().empty
-    guided = active and guides(robustness.guidance, task) and not config.prior_in_loop
+    guided = active and guides(robustness.guidance, task, config.prior_in_loop)
     limits = command_limits(setup.policy.meta.command_ranges)
     guidance = EpisodeGuidance(robustness.guidance, lateral_reference(task), limits) if guided else None
     prior = RLController(setup.policy, setup.info.q_default, task.command, setup.world.opt.timestep, guidance)

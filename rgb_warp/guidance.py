@@ -43,10 +43,10 @@ class GuidanceConfig:
         return self.gain > 0 and self.max_speed > 0
 
 
-def guides(config: GuidanceConfig, task) -> bool:
-    """Whether RGB's prior is guided on ``task``: guidance is on and the task has a lateral_position term (a
-    reference to guide toward)."""
-    return config.enabled and "lateral_position" in task.costs
+def guides(config: GuidanceConfig, task, prior_in_loop: bool = False) -> bool:
+    """Whether RGB's prior is guided on ``task``: guidance is on, the task has a lateral_position term (a
+    reference to guide toward) and the plans are not the prior-in-the-loop mode's (they sample the command)."""
+    return config.enabled and "lateral_position" in task.costs and not prior_in_loop
 
 
 def lateral_reference(task):

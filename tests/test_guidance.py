@@ -72,6 +72,7 @@ def test_only_tasks_with_a_lateral_reference_are_guided():
     assert lateral_reference(lane_change(0.3)) is not None
     assert not guides(on, get_task("squat")) and not guides(on, turn(0.5))
     assert not guides(GuidanceConfig(gain=0.0), get_task("straight_walk"))
+    assert not guides(on, get_task("straight_walk"), prior_in_loop=True)
 
 
 def test_the_batch_clock_follows_the_episode_clock_bit_for_bit():
