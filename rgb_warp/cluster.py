@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from rgb_warp.suite import Case, _run_job, batches, episode_jobs, run_batch_job
+from rgb_warp.suite import Case, EpisodeJob, batch_jobs, episode_jobs
 
 
 def _set_threads() -> None:
@@ -20,14 +20,14 @@ def _set_threads() -> None:
     torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
 
 
-def _episode(job):
+def _episode(job: EpisodeJob) -> list[dict]:
     _set_threads()
-    return [_run_job(job)]
+    return [job.run()]
 
 
-def _batch(job):
+def _batch(job) -> list[dict]:
     _set_threads()
-    return run_batch_job(*job)
+    return job.run()
 
 
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
@@ -51,17 +51,14 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
                            f"{gpus_per_episode}")
     if engine == "batched":
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_batch)
-        jobs = [(kind, group, planner_config, backend, None, robustness) for kind, group in
-                batches(cases, batch_size, done)]
-        kinds = [job[0] for job in jobs]
+        jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
     else:
         task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
-        jobs = [(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
-        kinds = [job[1] for job in jobs]
+        jobs = [EpisodeJob(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
     # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
     gpu_free = engine != "batched" or backend != "warp"
-    index = {(task.options(num_gpus=0) if kind == "rl" and gpu_free else task).remote(job): k
-             for k, (kind, job) in enumerate(zip(kinds, jobs))}
+    index = {(task.options(num_gpus=0) if job.kind == "rl" and gpu_free else task).remote(job): k
+             for k, job in enumerate(jobs)}
     results: list[list[dict] | None] = [None] * len(jobs)
     total = len(episode_jobs(cases, done))
     pending, finished = list(index), 0

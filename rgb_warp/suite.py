@@ -17,6 +17,8 @@ from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller
 from rgb_warp.loop import run_task
 from rgb_warp.metrics import episode_record
+from rgb_warp.mppi import MPPIConfig
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
 
@@ -90,23 +92,6 @@ def pushes(seeds: int = 5) -> list[Case]:
 SUITES = {"smoke": smoke, "robust": robust, "pushes": pushes, "full": full}
 
 
-def run_case(case: Case, kind: str, planner_config, backend: str = "mujoco", setups: dict | None = None,
-             robustness=None) -> dict:
-    """One episode of ``case`` with controller ``kind`` (sync mode); the metrics dict of run_warp.py."""
-    setups = {} if setups is None else setups
-    if case.prior not in setups:
-        setups[case.prior] = load_setup(case.prior, planner=PlannerModelConfig().options())
-    setup = setups[case.prior]
-    controller = make_controller(setup, case.task, kind, replace(planner_config, seed=case.seed), backend,
-                                 LoopConfig(mode="sync"), robustness)
-    try:
-        traj = run_task(setup.world, controller, case.task, seed=case.seed)
-    finally:
-        controller.close()
-    return episode_record(traj, case.task, controller, controller=kind, seed=case.seed, policy=case.prior,
-                          push=case.push, mode="sync")
-
-
 def _worker_init(cores_per_worker: int, counter) -> None:
     """Pin each worker to its own cores: MuJoCo's rollout pool sizes itself from the affinity mask."""
     import torch
@@ -120,12 +105,61 @@ def _worker_init(cores_per_worker: int, counter) -> None:
         os.sched_setaffinity(0, available[k * cores_per_worker:(k + 1) * cores_per_worker])
 
 
-_SETUPS: dict = {}
+_SETUPS: dict = {}  # per process: the priors' setups, loaded once for all the jobs a worker runs
 
 
-def _run_job(job):
-    case, kind, config, backend, robustness = job
-    return run_case(case, kind, config, backend, _SETUPS, robustness)
+def _setup(prior: str):
+    if prior not in _SETUPS:
+        _SETUPS[prior] = load_setup(prior, planner=PlannerModelConfig().options())
+    return _SETUPS[prior]
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One episode of a suite (engine 'episodes'): picklable, for worker processes and Ray tasks."""
+
+    case: Case
+    kind: str
+    planner_config: MPPIConfig
+    backend: str = "mujoco"
+    robustness: RobustnessConfig | None = None
+
+    def run(self) -> dict:
+        """The episode in sync mode: the metrics dict of run_warp.py."""
+        case, setup = self.case, _setup(self.case.prior)
+        controller = make_controller(setup, case.task, self.kind, replace(self.planner_config, seed=case.seed),
+                                     self.backend, LoopConfig(mode="sync"), self.robustness)
+        try:
+            traj = run_task(setup.world, controller, case.task, seed=case.seed)
+        finally:
+            controller.close()
+        return episode_record(traj, case.task, controller, controller=self.kind, seed=case.seed, policy=case.prior,
+                              push=case.push, mode="sync")
+
+
+@dataclass(frozen=True)
+class BatchJob:
+    """One batch of a suite (engine 'batched', see ``batches``): its episodes' records when run."""
+
+    kind: str
+    cases: tuple[Case, ...]
+    planner_config: MPPIConfig
+    backend: str = "mujoco"
+    robustness: RobustnessConfig | None = None
+
+    def run(self) -> list[dict]:
+        """The batch (sync mode): the same records as EpisodeJob.run gives, with the batch's labels."""
+        from rgb_warp.batched.runner import Episode, run_batch
+
+        results = run_batch(_setup(self.cases[0].prior), [Episode(c.task, c.seed) for c in self.cases], self.kind,
+                            self.planner_config, self.backend, robustness=self.robustness)
+        return [episode_record(result.trajectory, case.task, result, controller=self.kind, seed=case.seed,
+                               policy=case.prior, push=case.push, mode="sync", **result.labels())
+                for case, result in zip(self.cases, results)]
+
+
+def _run(job: EpisodeJob | BatchJob):
+    return job.run()
 
 
 ENGINES = ("episodes", "batched")
@@ -160,11 +194,11 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
         return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done)
-    jobs = [(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
+    jobs = [EpisodeJob(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
     if workers <= 1:
         results = []
         for job in jobs:
-            results.append(_run_job(job))
+            results.append(job.run())
             if progress:
                 progress(len(results), len(jobs), results[-1])
         return results
@@ -174,7 +208,7 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
     context = mp.get_context("spawn")
     with context.Pool(workers, initializer=_worker_init, initargs=(cores, context.Value("i", 0))) as pool:
         results = []
-        for result in pool.imap(_run_job, jobs):
+        for result in pool.imap(_run, jobs):
             results.append(result)
             if progress:
                 progress(len(results), len(jobs), result)
@@ -196,20 +230,11 @@ def batches(cases: list[Case], batch_size: int, done=frozenset()) -> list[tuple[
             for i in range(0, len(group), batch_size)]
 
 
-def run_batch_job(kind: str, group: list[Case], planner_config, backend: str = "mujoco",
-                  setups: dict | None = None, robustness=None) -> list[dict]:
-    """One batch of ``batches``: the same records as run_case gives, with the batch's labels."""
-    from rgb_warp.batched.runner import Episode, run_batch
-
-    setups = _SETUPS if setups is None else setups
-    prior = group[0].prior
-    if prior not in setups:
-        setups[prior] = load_setup(prior, planner=PlannerModelConfig().options())
-    episodes = run_batch(setups[prior], [Episode(c.task, c.seed) for c in group], kind, planner_config, backend,
-                         robustness=robustness)
-    return [episode_record(episode.trajectory, case.task, episode, controller=kind, seed=case.seed,
-                           policy=case.prior, push=case.push, mode="sync", **episode.labels())
-            for case, episode in zip(group, episodes)]
+def batch_jobs(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64, robustness=None,
+               done=frozenset()) -> list[BatchJob]:
+    """The suite's batches (``batches``) as jobs."""
+    return [BatchJob(kind, tuple(group), planner_config, backend, robustness)
+            for kind, group in batches(cases, batch_size, done)]
 
 
 def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
@@ -217,10 +242,10 @@ def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco"
     """The suite's episodes in batches (rgb_warp.batched.run_batch)."""
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-    jobs = batches(cases, batch_size, done)
-    total, results = sum(len(group) for _, group in jobs), []
-    for kind, group in jobs:
-        for record in run_batch_job(kind, group, planner_config, backend, robustness=robustness):
+    jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
+    total, results = sum(len(job.cases) for job in jobs), []
+    for job in jobs:
+        for record in job.run():
             results.append(record)
             if progress:
                 progress(len(results), total, record)
