@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from rgb_warp.config import LoopConfig
+from rgb_warp.controllers.sync import ReplanSchedule
 from rgb_warp.factory import make_controller
 from rgb_warp.geometry import yaw_of
 from rgb_warp.loop import perturbed_start, run_episode
@@ -152,3 +153,15 @@ def test_async_planner_threads_on_warp_cpu(setup):
                            loop=LoopConfig(mode="async", planner_threads=2))
     run_episode(setup.world, ctrl, 0.2, seed=0, realtime=True)
     assert all(p.stats.plans > 0 for p in ctrl.planners)
+
+
+def test_replan_schedule_keeps_its_grid_when_a_plan_comes_late():
+    schedule = ReplanSchedule(100.0)
+    schedule.reset(0.0)
+    assert schedule.due(0.0)
+    schedule.planned(0.0)
+    assert not schedule.due(0.005) and schedule.due(0.01)
+    schedule.planned(0.023)  # late: the next plan is the grid's 0.03, not 0.033
+    assert not schedule.due(0.0299) and schedule.due(0.03)
+    with pytest.raises(ValueError, match="replan_rate must be > 0"):
+        ReplanSchedule(0.0)

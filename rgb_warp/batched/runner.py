@@ -22,7 +22,7 @@ from rgb_warp.backends.base import with_index
 from rgb_warp.batched.worlds import WORLDS, MujocoWorlds, WarpWorlds
 from rgb_warp.config import resolve_backend
 from rgb_warp.controllers.rgb import RGBStats, table_steps
-from rgb_warp.controllers.sync import REPLAN_RATE
+from rgb_warp.controllers.sync import REPLAN_RATE, ReplanSchedule
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
 from rgb_warp.guidance import command_limits, guided_commands, guides, lateral_reference
@@ -136,8 +136,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     if config.prior_in_loop:
         raise ValueError("the batched runner does not run the prior-in-the-loop mode; run those episodes one by "
                          "one (scripts/evaluate.py --engine episodes)")
-    if not replan_rate > 0:
-        raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
+    schedule = ReplanSchedule(replan_rate)  # checks the rate before anything is built
     backend = resolve_backend(backend)
     device = with_index(torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu")))
     world = world or ("warp" if backend == "warp" and device.type == "cuda" else "mujoco")
@@ -162,8 +161,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
-    loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, 1.0 / replan_rate, warm_start, E,
-                 device)
+    loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device)
     wall = time.perf_counter()
     loop.run(steps, progress)
     wall = time.perf_counter() - wall
@@ -180,12 +178,12 @@ def _batch_planner(setup: Setup, tasks, config: MPPIConfig, backend: str, device
 class _Loop:
     """The batch's control loop (one instance per run_batch)."""
 
-    def __init__(self, worlds, prior, planner, gate, commands, guidance, dt, decimation, replan_period, warm_start,
-                 E, device):
+    def __init__(self, worlds, prior, planner, gate, commands, guidance, dt, decimation, schedule, warm_start, E,
+                 device):
         self.worlds, self.prior, self.planner, self.gate = worlds, prior, planner, gate
         self.commands, self.guidance = commands, guidance  # guidance: (GuidanceConfig, lines [K, E], limits) or None
         self.clock = BatchGaitClock(E, device)
-        self.dt, self.decimation, self.replan_period, self.warm_start = dt, decimation, replan_period, warm_start
+        self.dt, self.decimation, self.schedule, self.warm_start = dt, decimation, schedule, warm_start
         self.E, self.device = E, device
         self.alive = torch.ones(E, dtype=torch.bool, device=worlds.device)
         self.fall_step = torch.full((E,), -1, dtype=torch.long, device=worlds.device)
@@ -202,7 +200,7 @@ class _Loop:
         self.qpos, self.vel, self.q_des = record(nq), record(3), record(J)
         self.time = np.zeros(steps)
         t, generation, latest = 0.0, 0, None  # a seeded start is at t = 0 (run_episode's)
-        next_plan = t
+        self.schedule.reset(t)
         for i in range(steps):
             qpos, qvel = self.worlds.qpos, self.worlds.qvel
             if i % self.decimation == 0:
@@ -217,10 +215,9 @@ class _Loop:
             if self.planner is not None:
                 recovering = self.gate.update(t, qvel)
                 self.recovery_steps += recovering & self.alive
-                if latest is None or t + 1e-9 >= next_plan:
+                if latest is None or self.schedule.due(t):
                     latest = self._plan(t, q_rl, generation, command, latest)
-                    while next_plan <= t + 1e-9:
-                        next_plan += self.replan_period
+                    self.schedule.planned(t)
                 q_des = torch.where(recovering[:, None].to(self.device), q_des, self._apply(latest, t, q_rl))
             self.time[i] = t
             self.qpos[i], self.vel[i] = qpos, qvel[:, :3]

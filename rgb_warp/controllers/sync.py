@@ -12,20 +12,41 @@ from rgb_warp.mppi import KnotMPPI
 REPLAN_RATE = 280.0  # [Hz] of simulated time: the paper's average planner update rate
 
 
+class ReplanSchedule:
+    """When a synchronous plan is due: at the episode's first step, then every 1/rate s of simulated time (a
+    plan that comes late does not shift the grid). SyncRGB's rule; the batched runner decides it the same way."""
+
+    def __init__(self, rate: float = REPLAN_RATE):
+        if not rate > 0:
+            raise ValueError(f"replan_rate must be > 0 Hz, got {rate}")
+        self.period = 1.0 / rate
+        self.next = None
+
+    def reset(self, t: float) -> None:
+        self.next = t
+
+    def due(self, t: float) -> bool:
+        return self.next is None or t + 1e-9 >= self.next
+
+    def planned(self, t: float) -> None:
+        """A plan was made at t: the next is due at the first grid time after it."""
+        self.next = t if self.next is None else self.next
+        while self.next <= t + 1e-9:
+            self.next += self.period
+
+
 class SyncRGB(RGBController):
     """Plans every 1/replan_rate s of simulated time from the world's current state (prior in the loop: at the
     first of the prior's steps due)."""
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
                  warm_start: bool = True, recovery=None):
-        if not replan_rate > 0:
-            raise ValueError(f"replan_rate must be > 0 Hz, got {replan_rate}")
+        self.schedule = ReplanSchedule(replan_rate)
         super().__init__(prior, [planner], active, warm_start, recovery)
-        self.replan_period = 1.0 / replan_rate
 
     def reset(self, data: mujoco.MjData) -> None:
         super().reset(data)
-        self.next_plan_time = float(data.time)
+        self.schedule.reset(float(data.time))
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
         recovering = self.recovering(data)
@@ -33,13 +54,12 @@ class SyncRGB(RGBController):
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
-        due = self._latest is None or data.time + 1e-9 >= self.next_plan_time
+        due = self._latest is None or self.schedule.due(data.time)
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
         if due:
             self._latest = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
                                           self.prior.current_command, self.snapshot_context(data.time))
             self._warm = self._latest.plan
-            while self.next_plan_time <= data.time + 1e-9:
-                self.next_plan_time += self.replan_period
+            self.schedule.planned(data.time)
         return q_rl if recovering else self.apply(self._latest, data.time, q_rl)
