@@ -18,6 +18,8 @@ import torch
 
 from rgb_warp.options import nonnegative, option, positive
 
+AXES = ("all", "lateral")
+
 
 @dataclass(frozen=True)
 class RecoveryConfig:
@@ -28,10 +30,15 @@ class RecoveryConfig:
                          help="[s] and for this long after")
     time_constant: float = option(0.5, flags=("--recovery-average",), parse=positive(float),
                                   help="[s] time constant of the velocity's running average")
+    axis: str = option("all", flags=("--recovery-axis",), choices=AXES,
+                       help="the velocity jump measured: 'all' horizontal directions, or only 'lateral' (the "
+                            "pelvis' left-right axis)")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
             raise ValueError(f"recovery speed and hold must be >= 0 and its time constant > 0, got {self}")
+        if self.axis not in AXES:
+            raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
 
 
 class RecoveryGate:
@@ -45,7 +52,8 @@ class RecoveryGate:
     def reset(self) -> None:
         self.average = self.until = None
 
-    def update(self, t: float, qvel: torch.Tensor) -> torch.Tensor:
+    def update(self, t: float, qvel: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
+        """qvel [E, nv], qpos [E, nq] the worlds' state now: [E] True where the prior acts alone."""
         velocity = qvel[:, 0:2]
         if self.average is None:  # the episode's first step
             self.average = velocity.clone()
@@ -53,7 +61,18 @@ class RecoveryGate:
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
-        disturbed = torch.linalg.vector_norm(velocity - self.average, dim=1) > self.config.speed
+        jump = velocity - self.average
+        if self.config.axis == "lateral":
+            jump = lateral_component(jump, qpos.to(jump.dtype))
+        disturbed = torch.linalg.vector_norm(jump, dim=1) > self.config.speed
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         return t <= self.until + 1e-9
+
+
+def lateral_component(vector: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
+    """[E, 1] the part of a world-frame horizontal vector [E, 2] along the pelvis' left-right axis."""
+    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+    forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part
+    norm = torch.sqrt(forward_x * forward_x + forward_y * forward_y).clamp_min(1e-9)
+    return ((-forward_y * vector[:, 0] + forward_x * vector[:, 1]) / norm)[:, None]

@@ -1,4 +1,5 @@
 """The recovery gate: the planner yields to the prior after a push, never on an undisturbed walk."""
+import math
 from dataclasses import replace
 
 import pytest
@@ -17,18 +18,35 @@ def test_gate_yields_for_hold_after_a_velocity_jump():
     gate = RecoveryGate(RecoveryConfig(speed=0.9, hold=0.1, time_constant=0.5), dt=0.01)
     qvel = torch.zeros(2, 35, dtype=torch.float64)
     qvel[:, 0] = 0.7  # walking
+    qpos = torch.zeros(2, 36, dtype=torch.float64)
+    qpos[:, 3] = 1.0  # upright, heading +x
     flags = []
     for k in range(60):
         v = qvel.clone()
         if 20 <= k < 25:
             v[1, 1] = 1.5  # a push to the left on the second robot
-        flags.append(gate.update(k * 0.01, v))
+        flags.append(gate.update(k * 0.01, v, qpos))
     flags = torch.stack(flags)
     assert not flags[:, 0].any() and not flags[:20, 1].any()
     assert flags[20:35, 1].all() and not flags[40:, 1].any()
-    assert not RecoveryGate(RecoveryConfig(speed=0.0), 0.01).update(0.0, qvel).any()  # 0: off
+    assert not RecoveryGate(RecoveryConfig(speed=0.0), 0.01).update(0.0, qvel, qpos).any()  # 0: off
     with pytest.raises(ValueError, match="time constant"):
         RecoveryConfig(time_constant=0.0)
+
+
+def test_lateral_gate_measures_the_jump_across_the_pelvis_heading():
+    """axis 'lateral': a forward push does not gate, a sideways one does, in the pelvis' frame (a robot facing
+    +y is pushed sideways by a jump along world x)."""
+    gate = RecoveryGate(RecoveryConfig(speed=0.9, axis="lateral"), dt=0.01)
+    qpos = torch.zeros(3, 36, dtype=torch.float64)
+    qpos[:2, 3] = 1.0  # robots 0, 1 face +x
+    qpos[2, 3] = qpos[2, 6] = math.sqrt(0.5)  # robot 2 faces +y (yaw 90 deg)
+    qvel = torch.zeros(3, 35, dtype=torch.float64)
+    assert not gate.update(0.0, qvel, qpos).any()
+    qvel[0, 0] = qvel[1, 1] = qvel[2, 0] = 1.2  # forward for 0; sideways for 1 and 2
+    assert gate.update(0.01, qvel, qpos).tolist() == [False, True, True]
+    with pytest.raises(ValueError, match="recovery axis"):
+        RecoveryConfig(axis="vertical")
 
 
 @pytest.fixture(scope="module")

@@ -213,7 +213,7 @@ class _Loop:
                 generation += 1
             q_des = q_rl.double()
             if self.planner is not None:
-                recovering = self.gate.update(t, qvel)
+                recovering = self.gate.update(t, qvel, qpos)
                 self.recovery_steps += recovering & self.alive
                 if latest is None or self.schedule.due(t):
                     latest = self._plan(t, q_rl, generation, command, latest)

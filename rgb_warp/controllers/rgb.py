@@ -93,7 +93,8 @@ class RGBController:
         """Whether the prior acts alone this step (rgb_warp.recovery); call once per world step."""
         if not self.active:
             return False
-        yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]))[0])
+        yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]),
+                                         torch.from_numpy(data.qpos[None]))[0])
         self.stats.recovery_steps += yielding
         return yielding
 

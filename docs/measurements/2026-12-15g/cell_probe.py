@@ -2,11 +2,14 @@
 
     python cell_probe.py ppo straight_walk left default        # prior, task, push label prefix, variant
     python cell_probe.py ppo straight_walk left hold=1.0+gain=3   # variants joined by '+'
+    SUITE=full python cell_probe.py fastsac straight_walk "forward 40 N s @ phase 0.50" default   # robust: default
 
-Variants: rl (pure RL), default, nogate (recovery gate off), hold=<s>, gain=<1/s>, vmax=<m/s>, db=<m>, noguide
-(guidance off), N=<samples>, wz=k,deadband,lookahead,max_angle,max_rate (the prior also commanded a yaw rate
+Variants: rl (pure RL), default, nogate (recovery gate off), hold=<s>, axis=all|lateral (the gate's),
+gain=<1/s>, vmax=<m/s>, db=<m>, noguide (guidance off), N=<samples>, wz=k,deadband,lookahead,max_angle,max_rate (the
+prior also commanded a yaw rate
 k x (line-of-sight heading - yaw) beyond the deadband, patched onto the guidance).
 """
+import os
 import sys
 import time
 from dataclasses import replace
@@ -23,7 +26,7 @@ from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robustness import RobustnessConfig
-from rgb_warp.suite import pushes, robust
+from rgb_warp.suite import full, pushes, robust
 
 torch.set_num_threads(2)
 YAW_GUIDANCE = {}
@@ -55,6 +58,8 @@ def settings(variant: str):
             rob = replace(rob, recovery=RecoveryConfig(speed=0.0))
         elif key == "hold":
             rob = replace(rob, recovery=replace(rob.recovery, hold=float(value)))
+        elif key == "axis":
+            rob = replace(rob, recovery=replace(rob.recovery, axis=value))
         elif key in ("gain", "vmax", "db"):
             rob = guide(**{{"gain": "gain", "vmax": "max_speed", "db": "deadband"}[key]: float(value)})
         elif key == "noguide":
@@ -72,7 +77,7 @@ def settings(variant: str):
 def main() -> None:
     prior, task_name, push, variant = sys.argv[1:5]
     seeds = [int(s) for s in sys.argv[5].split(",")] if len(sys.argv) > 5 else [0, 1, 2, 3, 4]
-    suite = pushes(5) if ("40" in push or "60" in push) else robust(5)
+    suite = {"robust": robust, "pushes": pushes, "full": full}[os.environ.get("SUITE", "robust")](5)
     cases = [c for c in suite if (c.prior, c.task.name) == (prior, task_name) and c.push.startswith(push)
              and c.seed in seeds]
     kind, rob, planner = settings(variant)
@@ -89,7 +94,8 @@ def main() -> None:
         trajectory = r.trajectory
         rows = [int(np.argmin(np.abs(trajectory.time - t))) for t in times]
         y = trajectory.base_pos[:, 1] - trajectory.base_pos[0, 1]
-        print("   y@", np.round(y[rows], 2))
+        print("   y@", np.round(y[rows], 2), "fell at", trajectory.fall_time, "recovery steps",
+              r.stats.recovery_steps)
 
 
 if __name__ == "__main__":
