@@ -18,7 +18,7 @@ import torch
 
 from rgb_warp.options import nonnegative, option, positive
 
-AXES = ("all", "lateral")
+AXES = ("all", "lateral", "no-forward")
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,8 @@ class RecoveryConfig:
     time_constant: float = option(0.5, flags=("--recovery-average",), parse=positive(float),
                                   help="[s] time constant of the velocity's running average")
     axis: str = option("all", flags=("--recovery-axis",), choices=AXES,
-                       help="the velocity jump measured: 'all' horizontal directions, or only 'lateral' (the "
-                            "pelvis' left-right axis)")
+                       help="the velocity jump measured: 'all' horizontal directions; 'lateral': only along the "
+                            "pelvis' left-right axis; 'no-forward': all but a forward jump (a push from behind)")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
@@ -62,17 +62,19 @@ class RecoveryGate:
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
         jump = velocity - self.average
-        if self.config.axis == "lateral":
-            jump = lateral_component(jump, qpos.to(jump.dtype))
+        if self.config.axis != "all":
+            forward, lateral = heading_components(jump, qpos.to(jump.dtype))
+            jump = lateral if self.config.axis == "lateral" else torch.cat([forward.clamp(max=0), lateral], dim=1)
         disturbed = torch.linalg.vector_norm(jump, dim=1) > self.config.speed
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         return t <= self.until + 1e-9
 
 
-def lateral_component(vector: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
-    """[E, 1] the part of a world-frame horizontal vector [E, 2] along the pelvis' left-right axis."""
+def heading_components(vector: torch.Tensor, qpos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """([E, 1], [E, 1]) a world-frame horizontal vector [E, 2] along the pelvis' heading and its left-right axis."""
     w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
     forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part
     norm = torch.sqrt(forward_x * forward_x + forward_y * forward_y).clamp_min(1e-9)
-    return ((-forward_y * vector[:, 0] + forward_x * vector[:, 1]) / norm)[:, None]
+    cos, sin = forward_x / norm, forward_y / norm
+    return ((cos * vector[:, 0] + sin * vector[:, 1])[:, None], (-sin * vector[:, 0] + cos * vector[:, 1])[:, None])

@@ -34,9 +34,9 @@ def test_gate_yields_for_hold_after_a_velocity_jump():
         RecoveryConfig(time_constant=0.0)
 
 
-def test_lateral_gate_measures_the_jump_across_the_pelvis_heading():
+def test_gate_axes_measure_the_jump_in_the_pelvis_heading_frame():
     """axis 'lateral': a forward push does not gate, a sideways one does, in the pelvis' frame (a robot facing
-    +y is pushed sideways by a jump along world x)."""
+    +y is pushed sideways by a jump along world x); 'no-forward': a backward push gates, a forward one not."""
     gate = RecoveryGate(RecoveryConfig(speed=0.9, axis="lateral"), dt=0.01)
     qpos = torch.zeros(3, 36, dtype=torch.float64)
     qpos[:2, 3] = 1.0  # robots 0, 1 face +x
@@ -45,6 +45,11 @@ def test_lateral_gate_measures_the_jump_across_the_pelvis_heading():
     assert not gate.update(0.0, qvel, qpos).any()
     qvel[0, 0] = qvel[1, 1] = qvel[2, 0] = 1.2  # forward for 0; sideways for 1 and 2
     assert gate.update(0.01, qvel, qpos).tolist() == [False, True, True]
+    no_forward = RecoveryGate(RecoveryConfig(speed=0.9, axis="no-forward"), dt=0.01)
+    qvel[:] = 0
+    assert not no_forward.update(0.0, qvel, qpos).any()
+    qvel[0, 0], qvel[1, 0], qvel[2, 1] = 1.2, -1.2, 1.2  # forward for 0 and 2, backward for 1
+    assert no_forward.update(0.01, qvel, qpos).tolist() == [False, True, False]
     with pytest.raises(ValueError, match="recovery axis"):
         RecoveryConfig(axis="vertical")
 
