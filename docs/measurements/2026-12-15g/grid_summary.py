@@ -26,7 +26,8 @@ def main() -> None:
     rows = verdicts(cells, runs)
     alive = {k: sum(r[f"{k}_survived"] for r in rows) for k in ("rl", "rgb")}
     episodes = sum(r["episodes"] for r in rows)
-    print(f"{args.folder}: {len(rows)} complete cells of the grid's {len(complete)} (both priors); hold {sum(r['holds'] for r in rows)}; "
+    holding = sum(r["holds"] for r in rows)
+    print(f"{args.folder}: {len(rows)} complete cells of the grid's {len(complete)} (both priors); hold {holding}; "
           f"survived RL {alive['rl']}/{episodes}, RGB {alive['rgb']}/{episodes}")
     by_prior = collections.Counter((r["prior"], r["holds"]) for r in rows)
     print("  per prior (holds, fails):", {p: (by_prior[(p, True)], by_prior[(p, False)])
