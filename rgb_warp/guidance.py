@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from rgb_warp.costs import beyond_deadband
+from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import nonnegative, option
 from rgb_warp.tasks import reference_at
 
@@ -79,10 +80,7 @@ def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tens
     """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now."""
     beyond = beyond_deadband(qpos[:, 1] - line, config.deadband)
     speed = (-config.gain * beyond).clamp(-config.max_speed, config.max_speed)  # world-frame lateral velocity
-    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
-    forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part
-    norm = torch.sqrt(forward_x * forward_x + forward_y * forward_y).clamp_min(1e-9)
-    cos, sin = forward_x / norm, forward_y / norm
+    cos, sin = heading_cos_sin(qpos)
     return torch.stack([sin * speed, cos * speed, torch.zeros_like(speed)], dim=-1)  # world (0, v) in the heading frame
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
+from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import nonnegative, option, positive
 
 AXES = ("all", "lateral", "no-forward")
@@ -73,8 +74,5 @@ class RecoveryGate:
 
 def heading_components(vector: torch.Tensor, qpos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """([E, 1], [E, 1]) a world-frame horizontal vector [E, 2] along the pelvis' heading and its left-right axis."""
-    w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
-    forward_x, forward_y = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # the pelvis x axis, horizontal part
-    norm = torch.sqrt(forward_x * forward_x + forward_y * forward_y).clamp_min(1e-9)
-    cos, sin = forward_x / norm, forward_y / norm
+    cos, sin = heading_cos_sin(qpos)
     return ((cos * vector[:, 0] + sin * vector[:, 1])[:, None], (-sin * vector[:, 0] + cos * vector[:, 1])[:, None])
