@@ -7,7 +7,9 @@ changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms 
 correction leads then, and measured, its correction is what tips the robot over (60 N s to the left: RGB at the
 paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far
 off, and for ``hold`` seconds after, the world executes the prior's target alone; the planner keeps planning and
-takes over again.
+takes over again. ``axis`` picks the part of the jump that counts, in the pelvis' heading frame: after a forward
+push at mid-stride the prior veers off sideways, and handing the robot to it through the veer made RGB fall more
+often than the prior alone (measured, FastSAC walk, 40 N s: 4 of 5 falls vs 1; 'no-forward': none).
 """
 from __future__ import annotations
 
