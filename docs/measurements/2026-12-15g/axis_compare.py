@@ -26,7 +26,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for x, y in zip(a, b):
         mark = lambda r: f"{r['rgb_survived']}/5 {r['rgb_tracking']:.3g}{'' if r['holds'] else ' **no**'}"
-        print(f"| {x['prior']} | {x['task']} | {x['push'][15:25]} | {x['rl_survived']}/5 {x['rl_tracking']:.3g} "
+        push = x["push"].split(" after")[0][15:]  # "@ phase 0.50" or "@ 3 s"
+        print(f"| {x['prior']} | {x['task']} | {push} | {x['rl_survived']}/5 {x['rl_tracking']:.3g} "
               f"(CPU {y['rl_survived']}/5 {y['rl_tracking']:.3g}) | {mark(x)} | {mark(y)} |")
     for name, rows in (("default (H100)", a), ("no-forward (CPU)", b)):
         print(f"{name}: {sum(r['holds'] for r in rows)} of {len(rows)} hold; RGB survived "
