@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from rgb_warp.suite import Case, EpisodeJob, batch_jobs, episode_jobs
+from rgb_warp.suite import BatchJob, Case, EpisodeJob, batch_jobs, episode_jobs
 
 
 def _set_threads() -> None:
@@ -25,7 +25,7 @@ def _episode(job: EpisodeJob) -> list[dict]:
     return [job.run()]
 
 
-def _batch(job) -> list[dict]:
+def _batch(job: BatchJob) -> list[dict]:
     _set_threads()
     return job.run()
 

@@ -158,10 +158,6 @@ class BatchJob:
                 for case, result in zip(self.cases, results)]
 
 
-def _run(job: EpisodeJob | BatchJob):
-    return job.run()
-
-
 ENGINES = ("episodes", "batched")
 
 
@@ -208,7 +204,7 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
     context = mp.get_context("spawn")
     with context.Pool(workers, initializer=_worker_init, initargs=(cores, context.Value("i", 0))) as pool:
         results = []
-        for result in pool.imap(_run, jobs):
+        for result in pool.imap(EpisodeJob.run, jobs):
             results.append(result)
             if progress:
                 progress(len(results), len(jobs), result)

@@ -20,17 +20,17 @@ class ReplanSchedule:
         if not rate > 0:
             raise ValueError(f"replan_rate must be > 0 Hz, got {rate}")
         self.period = 1.0 / rate
-        self.next = None
+        self.next = 0.0  # reset() sets the episode's start
 
     def reset(self, t: float) -> None:
+        """The episode starts at t: a plan is due now."""
         self.next = t
 
     def due(self, t: float) -> bool:
-        return self.next is None or t + 1e-9 >= self.next
+        return t + 1e-9 >= self.next
 
     def planned(self, t: float) -> None:
         """A plan was made at t: the next is due at the first grid time after it."""
-        self.next = t if self.next is None else self.next
         while self.next <= t + 1e-9:
             self.next += self.period
 

@@ -4,10 +4,10 @@
     python cell_probe.py ppo straight_walk left hold=1.0+gain=3   # variants joined by '+'
     SUITE=full python cell_probe.py fastsac straight_walk "forward 40 N s @ phase 0.50" default   # robust: default
 
-Variants: rl (pure RL), default, nogate (recovery gate off), hold=<s>, axis=all|lateral (the gate's),
-gain=<1/s>, vmax=<m/s>, db=<m>, noguide (guidance off), N=<samples>, wz=k,deadband,lookahead,max_angle,max_rate (the
-prior also commanded a yaw rate
-k x (line-of-sight heading - yaw) beyond the deadband, patched onto the guidance).
+Variants: rl (pure RL), default, nogate (recovery gate off), hold=<s>, axis=all|lateral|no-forward (the
+gate's), gain=<1/s>, vmax=<m/s>, db=<m>, noguide (guidance off), N=<samples>,
+wz=k,deadband,lookahead,max_angle,max_rate (the prior also commanded a yaw rate k x (line-of-sight heading - yaw)
+beyond the deadband, patched onto the guidance).
 """
 import os
 import sys
