@@ -85,6 +85,14 @@ def positive(kind):
     return parse
 
 
+def fraction(text: str) -> float:
+    """argparse type: a number in [0, 1]."""
+    value = float(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text}")
+    return value
+
+
 def nonnegative(text: str) -> float:
     """argparse type: a finite number >= 0."""
     value = float(text)

@@ -1,15 +1,16 @@
-"""The planner yields to the prior while the robot recovers from a disturbance (the robustness rule "RGB is
-never worse than its prior").
+"""The planner yields to the prior while the robot recovers from a disturbance (the robustness rule "RGB is never worse
+than its prior").
 
 A push (or a stumble) shows as an abrupt change of the pelvis' horizontal velocity: it leaves its recent average by
 far more than an undisturbed gait does (measured, both priors, walks at 0.5 and 1 m/s, standing, squat, lane
 changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms planner cannot see where its
 correction leads then, and measured, its correction is what tips the robot over (60 N s to the left: RGB at the
 paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far
-off, and for ``hold`` seconds after, the world executes the prior's target alone; the planner keeps planning and
-takes over again. ``axis`` picks the part of the jump that counts, in the pelvis' heading frame: after a forward
-push at mid-stride the prior veers off sideways, and handing the robot to it through the veer made RGB fall more
-often than the prior alone (measured, FastSAC walk, 40 N s: 4 of 5 falls vs 1; 'no-forward': none).
+off, and for ``hold`` seconds after, the world executes the prior's target plus only ``blend`` of the planner's
+correction (0: the prior alone); the planner keeps planning and takes over again. ``axis`` picks the part of the
+jump that counts, in the pelvis' heading frame: after a forward push at mid-stride the prior veers off sideways, and
+handing the robot to it through the veer made RGB fall more often than the prior alone (measured, FastSAC walk, 40 N
+s: 4 of 5 falls vs 1; 'no-forward': none).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 import torch
 
 from rgb_warp.geometry import heading_cos_sin
-from rgb_warp.options import nonnegative, option, positive
+from rgb_warp.options import fraction, nonnegative, option, positive
 
 AXES = ("all", "lateral", "no-forward")
 
@@ -36,10 +37,15 @@ class RecoveryConfig:
     axis: str = option("all", flags=("--recovery-axis",), choices=AXES,
                        help="the velocity jump measured: 'all' horizontal directions; 'lateral': only along the "
                             "pelvis' left-right axis; 'no-forward': all but a forward jump (a push from behind)")
+    blend: float = option(0.0, flags=("--recovery-blend",), parse=fraction,
+                          help="the share of the planner's correction the world keeps while recovering (0: the "
+                               "prior alone, 1: no gate)")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
             raise ValueError(f"recovery speed and hold must be >= 0 and its time constant > 0, got {self}")
+        if not 0 <= self.blend <= 1:
+            raise ValueError(f"recovery blend must be in [0, 1], got {self.blend}")
         if self.axis not in AXES:
             raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
 
@@ -72,6 +78,14 @@ class RecoveryGate:
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         return t <= self.until + 1e-9
+
+
+def blended(blend: float, recovering, prior, planned):
+    """The target the world executes: the planned one, or where recovering the prior's plus ``blend`` of the
+    planner's correction (torch [E] mask with [E, J] targets, or a bool with numpy [J] targets)."""
+    if isinstance(recovering, torch.Tensor):
+        return torch.where(recovering[:, None], prior + blend * (planned - prior), planned)
+    return prior + blend * (planned - prior) if recovering else planned
 
 
 def heading_components(vector: torch.Tensor, qpos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

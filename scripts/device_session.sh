@@ -62,10 +62,12 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
     suite) IFS=';' read -ra variants <<< "$SUITES"; for v in "${variants[@]}"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --backend warp --engine batched --batch-size ${BATCH:-256} ${v#*:} --out $OUT/$name > $OUT/$name.log 2>&1; echo "-- $v ($(date +%T))"; tail -3 $OUT/$name.log; done ;;
     full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
-    # the full grid, resumable across calls: carry the last call's folder as results/full_prev (--resume)
-    grid) resume=""; if [ -f $REPO/results/full_prev/runs.jsonl ]; then cp -r $REPO/results/full_prev $OUT/full; resume=--resume; fi
-      timeout ${SUITE_TIMEOUT:-560} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} ${GRID_ARGS:-} $resume --out $OUT/full > $OUT/full.log 2>&1
-      echo "-- rc $? ($(date +%T)): $(wc -l < $OUT/full/runs.jsonl) episodes"; grep -E "resumed|RGB >=|Error" $OUT/full.log | tail -3 ;;
+    # the full grid, resumable across calls: carry the last call's folder as results/full_prev (GRID_PREV), or
+    # GRID_NAME another out folder for a second grid in the same call
+    grid) name=${GRID_NAME:-full}; prev=$REPO/${GRID_PREV:-results/full_prev}; resume=""
+      if [ -f $prev/runs.jsonl ]; then cp -r $prev $OUT/$name; resume=--resume; fi
+      timeout ${SUITE_TIMEOUT:-560} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} ${GRID_ARGS:-} $resume --out $OUT/$name > $OUT/$name.log 2>&1
+      echo "-- $name rc $? ($(date +%T)): $(wc -l < $OUT/$name/runs.jsonl) episodes"; grep -E "resumed|RGB >=|Error" $OUT/$name.log | tail -3 ;;
     *) echo "unknown step $step" ;;
   esac
 done

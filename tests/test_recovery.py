@@ -6,10 +6,12 @@ import pytest
 import torch
 
 from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
-from rgb_warp.factory import load_setup, planner_options
+from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
-from rgb_warp.recovery import RecoveryConfig, RecoveryGate
+from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import get_task
 
@@ -72,3 +74,34 @@ def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
     assert off.trajectory.fell and not rl.trajectory.fell
     assert not on.trajectory.fell and on.stats.recovery_steps > 100
     assert calm.stats.recovery_steps == 0 and not calm.trajectory.fell
+
+
+def test_blend_keeps_a_share_of_the_planners_correction_while_recovering():
+    prior, planned = torch.zeros(2, 3, dtype=torch.float64), torch.ones(2, 3, dtype=torch.float64)
+    out = blended(0.25, torch.tensor([True, False]), prior, planned)
+    assert out[0].tolist() == [0.25] * 3 and out[1].tolist() == [1.0] * 3
+    assert blended(0.0, torch.tensor([True]), prior[:1], planned[:1]).tolist() == [[0.0] * 3]
+    assert blended(0.5, True, prior[0].numpy(), planned[0].numpy()).tolist() == [0.5] * 3
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(ValueError, match="blend"):
+            RecoveryConfig(blend=bad)
+
+
+def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup):
+    """A 60 N s push: with blend 0.5 the recovering steps execute half the correction, in both loops alike (the
+    executed targets bit for bit); blend 1 is the gate off."""
+    walk = replace(get_task("straight_walk"), duration=1.6)
+    pushed = walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),))
+    config = MPPIConfig(num_samples=8)
+    half = RobustnessConfig(recovery=RecoveryConfig(blend=0.5))
+    controller = make_controller(fast_setup, pushed, "rgb", config, "mujoco", LoopConfig(mode="sync"), half)
+    single = run_task(fast_setup.world, controller, pushed, seed=0)
+    assert controller.stats.recovery_steps > 100
+    controller.close()
+    batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
+    assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
+    ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
+    full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
+                              for r in (RobustnessConfig(recovery=RecoveryConfig(blend=1.0)), ungated, None))
+    assert torch.equal(torch.as_tensor(full.trajectory.q_des), torch.as_tensor(off.trajectory.q_des))
+    assert not torch.equal(torch.as_tensor(batch.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))

@@ -29,7 +29,7 @@ from rgb_warp.guidance import command_limits, guided_commands, guides, lateral_r
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
 from rgb_warp.prior import POLICY_DT, BatchGaitClock
-from rgb_warp.recovery import RecoveryGate
+from rgb_warp.recovery import RecoveryGate, blended
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.rollout_prior import RolloutPrior
 from rgb_warp.schedules import PerEpisode
@@ -218,7 +218,7 @@ class _Loop:
                 if latest is None or self.schedule.due(t):
                     latest = self._plan(t, q_rl, generation, command, latest)
                     self.schedule.planned(t)
-                q_des = torch.where(recovering[:, None].to(self.device), q_des, self._apply(latest, t, q_rl))
+                q_des = blended(self.gate.config.blend, recovering.to(self.device), q_des, self._apply(latest, t, q_rl))
             self.time[i] = t
             self.qpos[i], self.vel[i] = qpos, qvel[:, :3]
             self.q_des[i] = q_des.to(self.q_des.device, self.q_des.dtype)

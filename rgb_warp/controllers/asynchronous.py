@@ -117,7 +117,7 @@ class AsyncRGB(RGBController):
                 self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
                                   self.prior.current_command, context)
                 self._cond.notify()
-        return q_rl if recovering else self.apply(latest, data.time, q_rl)
+        return self.executed(recovering, latest, data.time, q_rl)
 
     def end_episode(self) -> None:
         """Stop the planner threads and undo the process-wide settings (the world loop calls this)."""

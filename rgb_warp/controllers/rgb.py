@@ -13,7 +13,7 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
 from rgb_warp.prior import POLICY_DT
-from rgb_warp.recovery import RecoveryConfig, RecoveryGate
+from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
 from rgb_warp.rollout_prior import COMMAND_CHANNELS
 
 
@@ -154,6 +154,14 @@ class RGBController:
             return q_rl
         J = len(q_rl)
         return applied.table[step, :J] + (q_rl - applied.plan.prior_target)
+
+    def executed(self, recovering: bool, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
+        """The target the world executes: the plan's, or while recovering the prior's plus the gate's blend of the
+        plan's correction (rgb_warp.recovery.blended)."""
+        blend = self.gate.config.blend
+        if recovering and blend == 0:
+            return q_rl
+        return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl))
 
     def set_command_offset(self, applied: AppliedPlan | None, t: float) -> None:
         """Prior in the loop: the world's prior gets the plan's command offset at t (none from a stale plan)."""

@@ -62,4 +62,4 @@ class SyncRGB(RGBController):
                                           self.prior.current_command, self.snapshot_context(data.time))
             self._warm = self._latest.plan
             self.schedule.planned(data.time)
-        return q_rl if recovering else self.apply(self._latest, data.time, q_rl)
+        return self.executed(recovering, self._latest, data.time, q_rl)
