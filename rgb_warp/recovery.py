@@ -1,16 +1,18 @@
-"""The planner yields to the prior while the robot recovers from a disturbance (the robustness rule "RGB is never worse
-than its prior").
+"""The planner yields to the prior while the robot recovers from a disturbance (the robustness rule "RGB is never
+worse than its prior").
 
 A push (or a stumble) shows as an abrupt change of the pelvis' horizontal velocity: it leaves its recent average by
 far more than an undisturbed gait does (measured, both priors, walks at 0.5 and 1 m/s, standing, squat, lane
 changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms planner cannot see where its
-correction leads then, and measured, its correction is what tips the robot over (60 N s to the left: RGB at the
-paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that far
-off, and for ``hold`` seconds after, the world executes the prior's target plus only ``blend`` of the planner's
-correction (0: the prior alone); the planner keeps planning and takes over again. ``axis`` picks the part of the
-jump that counts, in the pelvis' heading frame: after a forward push at mid-stride the prior veers off sideways, and
-handing the robot to it through the veer made RGB fall more often than the prior alone (measured, FastSAC walk, 40 N
-s: 4 of 5 falls vs 1; 'no-forward': none).
+correction leads then, and measured, its full correction is what tips the robot over (60 N s to the left: RGB at
+the paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that
+far off, and for ``hold`` seconds after, the world executes the prior's target plus only ``blend`` of the planner's
+correction; the planner keeps planning and takes over fully again. Why half and not none: after a forward push at
+mid-stride the prior alone spins about its vertical axis (FastSAC walk, 40 N s: pure RL's yaw -3 to -35 deg in
+0.1 s), and handing the robot to it made RGB fall more often than the prior alone (4 of 5 vs 1); with half the
+correction the heading holds and all 5 walk on. Over the suites' 40 N s cells, half the correction kept RGB up more
+often than none (cells where RGB survives less often than the prior: 4 vs 9), at some cost in tracking after lateral
+pushes. ``axis`` picks the part of the jump that counts, in the pelvis' heading frame.
 """
 from __future__ import annotations
 
@@ -37,7 +39,7 @@ class RecoveryConfig:
     axis: str = option("all", flags=("--recovery-axis",), choices=AXES,
                        help="the velocity jump measured: 'all' horizontal directions; 'lateral': only along the "
                             "pelvis' left-right axis; 'no-forward': all but a forward jump (a push from behind)")
-    blend: float = option(0.0, flags=("--recovery-blend",), parse=fraction,
+    blend: float = option(0.5, flags=("--recovery-blend",), parse=fraction,
                           help="the share of the planner's correction the world keeps while recovering (0: the "
                                "prior alone, 1: no gate)")
 

@@ -101,7 +101,9 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
     assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
     ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
+    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0)), ungated,
+                RobustnessConfig(recovery=RecoveryConfig(blend=0.0)))
     full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
-                              for r in (RobustnessConfig(recovery=RecoveryConfig(blend=1.0)), ungated, None))
+                              for r in settings)
     assert torch.equal(torch.as_tensor(full.trajectory.q_des), torch.as_tensor(off.trajectory.q_des))
     assert not torch.equal(torch.as_tensor(batch.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
