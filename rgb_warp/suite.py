@@ -1,7 +1,10 @@
 """The robustness suite: pure RL and RGB on the same seeds over priors x tasks x pushes, with a verdict per cell.
 
 A cell holds for RGB when it survives at least as often as pure RL and, where the task has a cost, tracks it
-better (its tracking metric's mean over the surviving episodes is lower than pure RL's).
+better (its tracking metric's mean over the surviving episodes is lower than pure RL's). Where RGB survives less
+often, the cell also gets the one-sided Fisher exact p-value of that difference: with 5 seeds a cell on the edge
+of a fall can differ by 2 of 5 between two runs of the same controller (p = 0.26), 0 of 5 against 5 of 5 cannot
+(p = 0.004).
 """
 from __future__ import annotations
 
@@ -271,19 +274,34 @@ def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
             values = [e[cell["metric"]] for e in alive] if cell["metric"] else []
             row[f"{kind}_tracking"] = float(np.mean(values)) if values else math.nan
         survives = row["rgb_survived"] >= row["rl_survived"]
+        row["survival_p"] = fewer_survive_p(row["rgb_survived"], row["rl_survived"], row["episodes"])
         tracks = row["metric"] is None or not (row["rgb_tracking"] >= row["rl_tracking"])  # nan (none alive): moot
         row["holds"] = bool(survives and tracks)
         rows.append(row)
     return rows
 
 
+def fewer_survive_p(rgb: int, rl: int, n: int) -> float:
+    """One-sided Fisher exact test, n episodes each: the chance that RGB survives ``rgb`` times or fewer if both
+    controllers survived alike (the rgb + rl survivors dealt at random among the 2n episodes)."""
+    total = rgb + rl
+    return sum(math.comb(n, x) * math.comb(n, total - x) for x in range(rgb + 1)) / math.comb(2 * n, total)
+
+
+def survival_summary(rows: list[dict]) -> str:
+    fewer = [r for r in rows if r["rgb_survived"] < r["rl_survived"]]
+    return (f"RGB survives less often than RL in {len(fewer)} cells "
+            f"({sum(r['survival_p'] < 0.05 for r in fewer)} of them with p < 0.05)")
+
+
 def markdown_table(rows: list[dict]) -> str:
-    lines = ["| prior | task | push | survived RL | survived RGB | metric | RL | RGB | holds |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| prior | task | push | survived RL | survived RGB | p (fewer) | metric | RL | RGB | holds |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         n = r["episodes"]
+        p = f"{r['survival_p']:.2g}" if r["rgb_survived"] < r["rl_survived"] else ""
         lines.append(f"| {r['prior']} | {r['task']} | {r['push']} | {r['rl_survived']}/{n} | {r['rgb_survived']}/{n}"
-                     f" | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | {r['rgb_tracking']:.4g} | "
+                     f" | {p} | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | {r['rgb_tracking']:.4g} | "
                      f"{'yes' if r['holds'] else '**no**'} |")
     return "\n".join(lines)
 

@@ -20,7 +20,18 @@ from pathlib import Path
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
 from rgb_warp.robustness import RobustnessConfig
-from rgb_warp.suite import ENGINES, KINDS, SUITES, heat_map, markdown_table, record_key, run_key, run_suite, verdicts
+from rgb_warp.suite import (
+    ENGINES,
+    KINDS,
+    SUITES,
+    heat_map,
+    markdown_table,
+    record_key,
+    run_key,
+    run_suite,
+    survival_summary,
+    verdicts,
+)
 
 
 def main(argv=None) -> int:
@@ -114,7 +125,8 @@ def main(argv=None) -> int:
     rows = verdicts(cases, runs)
     table = markdown_table(rows)
     holds = sum(r["holds"] for r in rows)
-    summary = f"RGB >= RL in {holds}/{len(rows)} cells ({time.perf_counter() - start:.0f} s wall)"
+    summary = (f"RGB >= RL in {holds}/{len(rows)} cells; {survival_summary(rows)} "
+               f"({time.perf_counter() - start:.0f} s wall)")
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),

@@ -10,7 +10,7 @@ from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.schedules import CommandSchedule, PiecewiseLinear
-from rgb_warp.suite import run_suite, smoke, verdicts
+from rgb_warp.suite import fewer_survive_p, run_suite, smoke, survival_summary, verdicts
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
 
@@ -115,3 +115,12 @@ def test_lateral_error_splits_into_sway_and_drift():
     inner = drift[250:-250]
     assert split["lateral_drift_rmse"] == pytest.approx(float(np.sqrt(np.mean(inner**2))), rel=0.01)
     assert math.isnan(lateral_split(sway[:400], 500)["lateral_sway_rmse"])
+
+
+def test_fewer_survivals_get_a_fisher_exact_p_value():
+    assert fewer_survive_p(0, 5, 5) == pytest.approx(1 / 252)  # one way in C(10, 5) to deal 5 survivors
+    assert fewer_survive_p(2, 4, 5) == pytest.approx(55 / 210)
+    assert fewer_survive_p(4, 5, 5) == pytest.approx(0.5) and fewer_survive_p(5, 5, 5) == 1.0
+    rows = [{"rgb_survived": 0, "rl_survived": 5, "survival_p": 1 / 252}, {"rgb_survived": 2, "rl_survived": 4,
+             "survival_p": 55 / 210}, {"rgb_survived": 5, "rl_survived": 5, "survival_p": 1.0}]
+    assert survival_summary(rows) == "RGB survives less often than RL in 2 cells (1 of them with p < 0.05)"
