@@ -25,6 +25,7 @@ from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import fraction, nonnegative, option, positive
 
 AXES = ("all", "lateral", "no-forward")
+BLEND_ON = ("all", "forward")
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,9 @@ class RecoveryConfig:
     blend: float = option(0.5, flags=("--recovery-blend",), parse=fraction,
                           help="the share of the planner's correction the world keeps while recovering (0: the "
                                "prior alone, 1: no gate)")
+    blend_on: str = option("all", flags=("--recovery-blend-on",), choices=BLEND_ON,
+                           help="which openings of the gate keep the blend: 'all', or only those a forward jump opened "
+                                "(a push from behind; the others: the prior alone)")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
@@ -50,18 +54,21 @@ class RecoveryConfig:
             raise ValueError(f"recovery blend must be in [0, 1], got {self.blend}")
         if self.axis not in AXES:
             raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
+        if self.blend_on not in BLEND_ON:
+            raise ValueError(f"unknown recovery blend_on {self.blend_on!r}; choose from {BLEND_ON}")
 
 
 class RecoveryGate:
-    """Per episode of a batch (E rows): ``update(t, qvel [E, nv])`` -> [E] bool, True where the prior acts alone.
-    Torch on the state's device; no host sync."""
+    """Per episode of a batch (E rows): ``update(t, qvel [E, nv], qpos)`` -> [E] bool, True while recovering;
+    ``share`` [E] the blend of the planner's correction each episode keeps then. Torch on the state's device; no
+    host sync."""
 
     def __init__(self, config: RecoveryConfig, dt: float):
         self.config, self.dt = config, dt
-        self.average = self.until = None
+        self.average = self.until = self.share = None
 
     def reset(self) -> None:
-        self.average = self.until = None
+        self.average = self.until = self.share = None
 
     def update(self, t: float, qvel: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
         """qvel [E, nv], qpos [E, nq] the worlds' state now: [E] True where the prior acts alone."""
@@ -70,23 +77,30 @@ class RecoveryGate:
             self.average = velocity.clone()
             # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
+            self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
-        jump = velocity - self.average
-        if self.config.axis != "all":
+        jump = measured = velocity - self.average
+        if self.config.axis != "all" or self.config.blend_on == "forward":
             forward, lateral = heading_components(jump, qpos.to(jump.dtype))
-            jump = lateral if self.config.axis == "lateral" else torch.cat([forward.clamp(max=0), lateral], dim=1)
-        disturbed = torch.linalg.vector_norm(jump, dim=1) > self.config.speed
+        if self.config.axis != "all":
+            measured = lateral if self.config.axis == "lateral" else torch.cat([forward.clamp(max=0), lateral], dim=1)
+        disturbed = torch.linalg.vector_norm(measured, dim=1) > self.config.speed
+        if self.config.blend_on == "forward":  # the jump that opens the gate sets its blend until it closes
+            opening = disturbed & (t > self.until + 1e-9)
+            from_behind = (forward > lateral.abs())[:, 0]
+            self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         return t <= self.until + 1e-9
 
 
-def blended(blend: float, recovering, prior, planned):
+def blended(blend, recovering, prior, planned):
     """The target the world executes: the planned one, or where recovering the prior's plus ``blend`` of the
-    planner's correction (torch [E] mask with [E, J] targets, or a bool with numpy [J] targets)."""
+    planner's correction (torch [E] mask and [E] blends with [E, J] targets, or a bool and a float with numpy [J]
+    targets)."""
     if isinstance(recovering, torch.Tensor):
-        return torch.where(recovering[:, None], prior + blend * (planned - prior), planned)
+        return torch.where(recovering[:, None], prior + blend[:, None] * (planned - prior), planned)
     return prior + blend * (planned - prior) if recovering else planned
 
 

@@ -56,6 +56,25 @@ def test_gate_axes_measure_the_jump_in_the_pelvis_heading_frame():
         RecoveryConfig(axis="vertical")
 
 
+def test_blend_on_forward_keeps_the_blend_only_where_a_push_from_behind_opened_the_gate():
+    """The jump that opens the gate sets its blend until it closes: a later sideways jump (the veer after a push
+    from behind) does not take it away; a sideways or backward opening gets the prior alone."""
+    gate = RecoveryGate(RecoveryConfig(speed=0.9, hold=0.1, blend=0.5, blend_on="forward"), dt=0.01)
+    qpos = torch.zeros(3, 36, dtype=torch.float64)
+    qpos[:, 3] = 1.0  # all face +x
+    qvel = torch.zeros(3, 35, dtype=torch.float64)
+    gate.update(0.0, qvel, qpos)
+    qvel[0, 0], qvel[1, 1], qvel[2, 0] = 1.2, 1.2, -1.2  # from behind, from the side, from the front
+    assert gate.update(0.01, qvel, qpos).all() and gate.share.tolist() == [0.5, 0.0, 0.0]
+    qvel[0, 0], qvel[0, 1] = 0.0, 2.0  # robot 0 veers off sideways while the gate is open
+    assert gate.update(0.02, qvel, qpos)[0] and gate.share.tolist() == [0.5, 0.0, 0.0]
+    every = RecoveryGate(RecoveryConfig(blend=0.3), 0.01)
+    every.update(0.0, qvel * 0, qpos)
+    assert every.update(0.01, qvel, qpos).all() and every.share.tolist() == [0.3] * 3  # 'all': every opening
+    with pytest.raises(ValueError, match="blend_on"):
+        RecoveryConfig(blend_on="sideways")
+
+
 @pytest.fixture(scope="module")
 def fast_setup(assets):
     return load_setup("fastsac", assets, planner=planner_options("fast"))
@@ -78,9 +97,10 @@ def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
 
 def test_blend_keeps_a_share_of_the_planners_correction_while_recovering():
     prior, planned = torch.zeros(2, 3, dtype=torch.float64), torch.ones(2, 3, dtype=torch.float64)
-    out = blended(0.25, torch.tensor([True, False]), prior, planned)
+    out = blended(torch.tensor([0.25, 0.25], dtype=torch.float64), torch.tensor([True, False]), prior, planned)
     assert out[0].tolist() == [0.25] * 3 and out[1].tolist() == [1.0] * 3
-    assert blended(0.0, torch.tensor([True]), prior[:1], planned[:1]).tolist() == [[0.0] * 3]
+    assert blended(torch.zeros(1, dtype=torch.float64), torch.tensor([True]), prior[:1], planned[:1]).tolist() == \
+        [[0.0] * 3]
     assert blended(0.5, True, prior[0].numpy(), planned[0].numpy()).tolist() == [0.5] * 3
     for bad in (-0.1, 1.5, math.nan):
         with pytest.raises(ValueError, match="blend"):

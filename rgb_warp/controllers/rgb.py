@@ -158,7 +158,7 @@ class RGBController:
     def executed(self, recovering: bool, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
         """The target the world executes: the plan's, or while recovering the prior's plus the gate's blend of the
         plan's correction (rgb_warp.recovery.blended)."""
-        blend = self.gate.config.blend
+        blend = float(self.gate.share[0]) if recovering else 0.0
         if recovering and blend == 0:
             return q_rl
         return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl))

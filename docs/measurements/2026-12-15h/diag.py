@@ -3,7 +3,8 @@ of the planner's correction (the largest joint's |plan - prior|, whether execute
 
     SUITE=full python diag.py fastsac straight_walk "forward 40 N s @ phase 0.50" default 1 [from until step]
 
-The variants are cell_probe.py's (2026-12-15g), plus blend=<x> (--recovery-blend).
+The variants are cell_probe.py's (2026-12-15g), plus blend=<x> and on=all|forward (`settings`); with
+`--cell` after the variant it prints cell_probe's per-seed summary instead of the traces.
 """
 import os
 import sys
@@ -24,7 +25,7 @@ from rgb_warp.suite import full, pushes, robust  # noqa: E402
 
 torch.set_num_threads(2)
 LOG = {"gate": {}, "correction": {}}
-plain_update, plain_apply = recovery.RecoveryGate.update, runner._Loop._apply
+plain_update, plain_apply, plain_settings = recovery.RecoveryGate.update, runner._Loop._apply, cell_probe.settings
 
 
 def logged_update(self, t, qvel, qpos):
@@ -40,15 +41,23 @@ def logged_apply(self, plan, t, q_rl):
 
 
 def settings(variant: str):
-    blend = [float(v.split("=")[1]) for v in variant.split("+") if v.startswith("blend=")]
-    rest = "+".join(v for v in variant.split("+") if not v.startswith("blend=")) or "default"
-    kind, rob, planner = cell_probe.settings(rest)
-    if blend:
-        rob = replace(rob, recovery=replace(rob.recovery, blend=blend[0]))
+    """cell_probe's variants plus blend=<x> (--recovery-blend) and on=all|forward (--recovery-blend-on)."""
+    ours = {"blend": float, "on": str}
+    items = [v.partition("=") for v in variant.split("+")]
+    rest = "+".join(k + s + v for k, s, v in items if k not in ours) or "default"
+    kind, rob, planner = plain_settings(rest)
+    for key, _, value in items:
+        if key in ours:
+            field = {"blend": "blend", "on": "blend_on"}[key]
+            rob = replace(rob, recovery=replace(rob.recovery, **{field: ours[key](value)}))
     return kind, rob, planner
 
 
 def main() -> None:
+    if "--cell" in sys.argv:  # cell_probe's summary of the cell, with these settings
+        sys.argv.remove("--cell")
+        cell_probe.settings = settings
+        return cell_probe.main()
     recovery.RecoveryGate.update, runner._Loop._apply = logged_update, logged_apply
     prior, task_name, push, variant = sys.argv[1:5]
     seeds = [int(s) for s in sys.argv[5].split(",")]
