@@ -6,13 +6,16 @@ far more than an undisturbed gait does (measured, both priors, walks at 0.5 and 
 changes: under 0.7 m/s; pushes of 20-60 N s on the walk: 0.97-2.5 m/s). A 20 ms planner cannot see where its
 correction leads then, and measured, its full correction is what tips the robot over (60 N s to the left: RGB at
 the paper's settings tilted 49 deg and fell, the prior alone 8 deg and walked on). So while the velocity is that
-far off, and for ``hold`` seconds after, the world executes the prior's target plus only ``blend`` of the planner's
-correction; the planner keeps planning and takes over fully again. Why half and not none: after a forward push at
-mid-stride the prior alone spins about its vertical axis (FastSAC walk, 40 N s: pure RL's yaw -3 to -35 deg in
-0.1 s), and handing the robot to it made RGB fall more often than the prior alone (4 of 5 vs 1); with half the
-correction the heading holds and all 5 walk on. Over the suites' 40 N s cells, half the correction kept RGB up more
-often than none (cells where RGB survives less often than the prior: 4 vs 9), at some cost in tracking after lateral
-pushes. ``axis`` picks the part of the jump that counts, in the pelvis' heading frame.
+far off, and for ``hold`` seconds after, the world executes the prior's target, plus ``blend`` of the planner's
+correction where a push from behind opened the gate (``blend_on`` 'forward'; 'all': every opening); the planner
+keeps planning and takes over fully again. Why: after a forward push at mid-stride the prior alone spins about its
+vertical axis (FastSAC walk, 40 N s: pure RL's yaw -3 to -35 deg in 0.1 s), and handing the robot to it made RGB
+fall more often than the prior alone (4 of 5 vs 1); with half the correction the heading holds and all 5 walk on.
+Over the full grid's forward 40 N s cells half the correction kept RGB up more often (cells where RGB survives less
+often than the prior: 3 of 38 vs 8), but after lateral pushes it cost tracking (a 30 N s push to the left: 0.49 vs
+0.21 m lateral RMSE), so only a jump from behind keeps it. The jump that opens the gate sets its blend until the gate
+closes: the sideways veer that follows a push from behind does not take it away. ``axis`` picks the part of the jump
+that opens the gate, in the pelvis' heading frame.
 """
 from __future__ import annotations
 
@@ -43,7 +46,7 @@ class RecoveryConfig:
     blend: float = option(0.5, flags=("--recovery-blend",), parse=fraction,
                           help="the share of the planner's correction the world keeps while recovering (0: the "
                                "prior alone, 1: no gate)")
-    blend_on: str = option("all", flags=("--recovery-blend-on",), choices=BLEND_ON,
+    blend_on: str = option("forward", flags=("--recovery-blend-on",), choices=BLEND_ON,
                            help="which openings of the gate keep the blend: 'all', or only those a forward jump opened "
                                 "(a push from behind; the others: the prior alone)")
 
@@ -71,7 +74,7 @@ class RecoveryGate:
         self.average = self.until = self.share = None
 
     def update(self, t: float, qvel: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
-        """qvel [E, nv], qpos [E, nq] the worlds' state now: [E] True where the prior acts alone."""
+        """qvel [E, nv], qpos [E, nq] the worlds' state now: [E] True while recovering (see ``share``)."""
         velocity = qvel[:, 0:2]
         if self.average is None:  # the episode's first step
             self.average = velocity.clone()

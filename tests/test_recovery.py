@@ -68,7 +68,7 @@ def test_blend_on_forward_keeps_the_blend_only_where_a_push_from_behind_opened_t
     assert gate.update(0.01, qvel, qpos).all() and gate.share.tolist() == [0.5, 0.0, 0.0]
     qvel[0, 0], qvel[0, 1] = 0.0, 2.0  # robot 0 veers off sideways while the gate is open
     assert gate.update(0.02, qvel, qpos)[0] and gate.share.tolist() == [0.5, 0.0, 0.0]
-    every = RecoveryGate(RecoveryConfig(blend=0.3), 0.01)
+    every = RecoveryGate(RecoveryConfig(blend=0.3, blend_on="all"), 0.01)
     every.update(0.0, qvel * 0, qpos)
     assert every.update(0.01, qvel, qpos).all() and every.share.tolist() == [0.3] * 3  # 'all': every opening
     with pytest.raises(ValueError, match="blend_on"):
@@ -108,12 +108,13 @@ def test_blend_keeps_a_share_of_the_planners_correction_while_recovering():
 
 
 def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup):
-    """A 60 N s push: with blend 0.5 the recovering steps execute half the correction, in both loops alike (the
-    executed targets bit for bit); blend 1 is the gate off."""
+    """A 60 N s push: with blend 0.5 on every opening the recovering steps execute half the correction, in both
+    loops alike (the executed targets bit for bit); blend 1 is the gate off; the default (blend on forward
+    openings) gives this sideways push the prior alone."""
     walk = replace(get_task("straight_walk"), duration=1.6)
     pushed = walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),))
     config = MPPIConfig(num_samples=8)
-    half = RobustnessConfig(recovery=RecoveryConfig(blend=0.5))
+    half = RobustnessConfig(recovery=RecoveryConfig(blend=0.5, blend_on="all"))
     controller = make_controller(fast_setup, pushed, "rgb", config, "mujoco", LoopConfig(mode="sync"), half)
     single = run_task(fast_setup.world, controller, pushed, seed=0)
     assert controller.stats.recovery_steps > 100
@@ -121,9 +122,11 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
     assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
     ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
-    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0)), ungated,
+    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0, blend_on="all")), ungated,
                 RobustnessConfig(recovery=RecoveryConfig(blend=0.0)))
     full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
                               for r in settings)
     assert torch.equal(torch.as_tensor(full.trajectory.q_des), torch.as_tensor(off.trajectory.q_des))
     assert not torch.equal(torch.as_tensor(batch.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
+    default = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config)[0]
+    assert torch.equal(torch.as_tensor(default.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
