@@ -90,7 +90,8 @@ class RGBController:
         self.gate.reset()
 
     def recovering(self, data: mujoco.MjData) -> bool:
-        """Whether the prior acts alone this step (rgb_warp.recovery); call once per world step."""
+        """Whether the robot recovers from a push this step (rgb_warp.recovery: the prior, plus the gate's share of
+        the plan's correction); call once per world step."""
         if not self.active:
             return False
         yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]),
@@ -158,8 +159,8 @@ class RGBController:
     def executed(self, recovering: bool, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
         """The target the world executes: the plan's, or while recovering the prior's plus the gate's blend of the
         plan's correction (rgb_warp.recovery.blended)."""
-        blend = float(self.gate.share[0]) if recovering else 0.0
-        if recovering and blend == 0:
+        blend = float(self.gate.share[0]) if recovering else 1.0
+        if blend == 0:  # the prior alone: no plan lookup (nor its staleness statistics)
             return q_rl
         return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl))
 
