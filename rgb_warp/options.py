@@ -93,6 +93,14 @@ def fraction(text: str) -> float:
     return value
 
 
+def nonnegative_or_inf(text: str) -> float:
+    """argparse type: a number >= 0, or inf (no bound)."""
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 or inf, got {text}")
+    return value
+
+
 def nonnegative(text: str) -> float:
     """argparse type: a finite number >= 0."""
     value = float(text)

@@ -22,10 +22,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from rgb_warp.geometry import heading_cos_sin
-from rgb_warp.options import fraction, nonnegative, option, positive
+from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, positive
 
 AXES = ("all", "lateral", "no-forward")
 BLEND_ON = ("all", "forward")
@@ -49,10 +50,15 @@ class RecoveryConfig:
     blend_on: str = option("forward", flags=("--recovery-blend-on",), choices=BLEND_ON,
                            help="which openings of the gate keep the blend: 'all', or only those a forward jump opened "
                                 "(a push from behind; the others: the prior alone)")
+    clip: float = option(math.inf, flags=("--recovery-clip",), parse=nonnegative_or_inf,
+                         help="[rad] while recovering, each joint's kept correction (blend x the planner's) is at "
+                              "most this; inf: no bound")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
             raise ValueError(f"recovery speed and hold must be >= 0 and its time constant > 0, got {self}")
+        if not self.clip >= 0:
+            raise ValueError(f"recovery clip must be >= 0 (inf: no bound), got {self.clip}")
         if not 0 <= self.blend <= 1:
             raise ValueError(f"recovery blend must be in [0, 1], got {self.blend}")
         if self.axis not in AXES:
@@ -98,13 +104,14 @@ class RecoveryGate:
         return t <= self.until + 1e-9
 
 
-def blended(blend, recovering, prior, planned):
+def blended(blend, recovering, prior, planned, clip: float = math.inf):
     """The target the world executes: the planned one, or where recovering the prior's plus ``blend`` of the
-    planner's correction (torch [E] mask and [E] blends with [E, J] targets, or a bool and a float with numpy [J]
-    targets)."""
+    planner's correction, each joint's within +-``clip`` (torch [E] mask and [E] blends with [E, J] targets, or a
+    bool and a float with numpy [J] targets)."""
     if isinstance(recovering, torch.Tensor):
-        return torch.where(recovering[:, None], prior + blend[:, None] * (planned - prior), planned)
-    return prior + blend * (planned - prior) if recovering else planned
+        kept = (blend[:, None] * (planned - prior)).clamp(-clip, clip)
+        return torch.where(recovering[:, None], prior + kept, planned)
+    return prior + np.clip(blend * (planned - prior), -clip, clip) if recovering else planned
 
 
 def heading_components(vector: torch.Tensor, qpos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -107,6 +107,19 @@ def test_blend_keeps_a_share_of_the_planners_correction_while_recovering():
             RecoveryConfig(blend=bad)
 
 
+def test_clip_bounds_each_joints_kept_correction_while_recovering():
+    prior = torch.zeros(2, 3, dtype=torch.float64)
+    planned = torch.tensor([[0.3, -0.05, -0.4]] * 2, dtype=torch.float64)
+    full = torch.ones(2, dtype=torch.float64)
+    out = blended(full, torch.tensor([True, False]), prior, planned, clip=0.1)
+    assert out[0].tolist() == [0.1, -0.05, -0.1] and out[1].tolist() == planned[1].tolist()
+    assert blended(0.5, True, prior[0].numpy(), planned[0].numpy(), 0.1).tolist() == [0.1, -0.025, -0.1]
+    assert torch.equal(blended(full, torch.tensor([True, True]), prior, planned), planned)  # inf: no bound
+    for bad in (-0.1, math.nan):
+        with pytest.raises(ValueError, match="clip"):
+            RecoveryConfig(clip=bad)
+
+
 def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup):
     """A 60 N s push: with blend 0.5 on every opening the recovering steps execute half the correction, in both
     loops alike (the executed targets bit for bit); blend 1 is the gate off; the default (blend on forward

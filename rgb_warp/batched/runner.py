@@ -219,7 +219,7 @@ class _Loop:
                     latest = self._plan(t, q_rl, generation, command, latest)
                     self.schedule.planned(t)
                 q_des = blended(self.gate.share.to(self.device), recovering.to(self.device), q_des,
-                                self._apply(latest, t, q_rl))
+                                self._apply(latest, t, q_rl), self.gate.config.clip)
             self.time[i] = t
             self.qpos[i], self.vel[i] = qpos, qvel[:, :3]
             self.q_des[i] = q_des.to(self.q_des.device, self.q_des.dtype)

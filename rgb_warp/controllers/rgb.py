@@ -162,7 +162,7 @@ class RGBController:
         blend = float(self.gate.share[0]) if recovering else 1.0
         if blend == 0:  # the prior alone: no plan lookup (nor its staleness statistics)
             return q_rl
-        return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl))
+        return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl), self.gate.config.clip)
 
     def set_command_offset(self, applied: AppliedPlan | None, t: float) -> None:
         """Prior in the loop: the world's prior gets the plan's command offset at t (none from a stale plan)."""
