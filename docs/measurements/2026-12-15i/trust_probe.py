@@ -1,0 +1,40 @@
+"""Probe a trust region on the planner's correction while recovering: where the gate is open and its opening
+keeps a blend (share > 0), the world executes prior + clamp(planned - prior, -delta, delta) per joint instead of
+prior + share * (planned - prior). A variant 'trust=<delta>' (joined with '+' to diag.py's variants):
+
+    SUITE=full python trust_probe.py ppo lane_change_+0.50 "forward 40 N s @ phase 0.00" trust=0.1
+"""
+import sys
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "2026-12-15h"))
+import diag  # noqa: E402
+
+from rgb_warp.batched import runner  # noqa: E402
+
+DELTA = {"value": None}
+
+
+def trust_blended(blend, recovering, prior, planned):
+    correction = planned - prior
+    clamped = prior + (blend[:, None] > 0) * correction.clamp(-DELTA["value"], DELTA["value"])
+    return torch.where(recovering[:, None], clamped, planned)
+
+
+def main() -> None:
+    items = sys.argv[4].split("+")
+    for item in items:
+        if item.startswith("trust="):
+            DELTA["value"] = float(item[6:])
+    sys.argv[4] = "+".join(i for i in items if not i.startswith("trust=")) or "default"
+    if DELTA["value"] is not None:
+        runner.blended = trust_blended
+    print("# trust region", DELTA["value"])
+    sys.argv.append("--cell")
+    diag.main()
+
+
+if __name__ == "__main__":
+    main()
