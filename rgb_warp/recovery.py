@@ -14,8 +14,10 @@ fall more often than the prior alone (4 of 5 vs 1); with half the correction the
 Over the full grid's forward 40 N s cells half the correction kept RGB up more often (cells where RGB survives less
 often than the prior: 3 of 38 vs 8), but after lateral pushes it cost tracking (a 30 N s push to the left: 0.49 vs
 0.21 m lateral RMSE), so only a jump from behind keeps it. The jump that opens the gate sets its blend until the gate
-closes: the sideways veer that follows a push from behind does not take it away. ``axis`` picks the part of the jump
-that opens the gate, in the pelvis' heading frame.
+closes: the sideways veer that follows a push from behind does not take it away. ``clip`` bounds each joint's kept
+correction (off by default: the whole correction bounded to 0.1 rad instead of half of it survived as often over
+the forward 40 N s cells, 200 vs 198 of 220 episodes, and lost the heading of FastSAC's turns, 13.7 vs 1.45 deg).
+``axis`` picks the part of the jump that opens the gate, in the pelvis' heading frame.
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ class RecoveryConfig:
                             "pelvis' left-right axis; 'no-forward': all but a forward jump (a push from behind)")
     blend: float = option(0.5, flags=("--recovery-blend",), parse=fraction,
                           help="the share of the planner's correction the world keeps while recovering (0: the "
-                               "prior alone, 1: no gate)")
+                               "prior alone; 1 with no --recovery-clip: no gate)")
     blend_on: str = option("forward", flags=("--recovery-blend-on",), choices=BLEND_ON,
                            help="which openings of the gate keep the blend: 'all', or only those a forward jump opened "
                                 "(a push from behind; the others: the prior alone)")

@@ -121,13 +121,14 @@ def test_clip_bounds_each_joints_kept_correction_while_recovering():
 
 
 def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup):
-    """A 60 N s push: with blend 0.5 on every opening the recovering steps execute half the correction, in both
-    loops alike (the executed targets bit for bit); blend 1 is the gate off; the default (blend on forward
-    openings) gives this sideways push the prior alone."""
+    """A 60 N s push: with blend 0.5 and clip 0.05 on every opening the recovering steps execute half the
+    correction within 0.05 rad, in both loops alike (the executed targets bit for bit); blend 1 without a clip is
+    the gate off; the default (a bounded correction on forward openings only) gives this sideways push the prior
+    alone."""
     walk = replace(get_task("straight_walk"), duration=1.6)
     pushed = walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),))
     config = MPPIConfig(num_samples=8)
-    half = RobustnessConfig(recovery=RecoveryConfig(blend=0.5, blend_on="all"))
+    half = RobustnessConfig(recovery=RecoveryConfig(blend=0.5, blend_on="all", clip=0.05))
     controller = make_controller(fast_setup, pushed, "rgb", config, "mujoco", LoopConfig(mode="sync"), half)
     single = run_task(fast_setup.world, controller, pushed, seed=0)
     assert controller.stats.recovery_steps > 100
@@ -135,7 +136,7 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
     assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
     ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
-    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0, blend_on="all")), ungated,
+    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0, blend_on="all", clip=math.inf)), ungated,
                 RobustnessConfig(recovery=RecoveryConfig(blend=0.0)))
     full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
                               for r in settings)
