@@ -89,6 +89,9 @@ def main() -> None:
     lateral = [v["lateral_rmse"] for v in values]
     print(f"{prior} {task_name} {push} {variant}: lateral {np.round(lateral, 3)} mean {np.mean(lateral):.4f} "
           f"fell {sum(v['fell'] for v in values)} ({time.time() - start:.0f}s)")
+    if task_name.startswith("turn"):  # a turn's tracking metric (added 2026-12-15i)
+        print(f"   heading RMSE [deg] {np.round([v['heading_rmse_deg'] for v in values], 2)} "
+              f"mean of survivors {np.mean([v['heading_rmse_deg'] for v in values if not v['fell']]):.2f}")
     times = np.array([1.9, 2.5, 3.0, 3.5, 4.0, 5.0, 5.9])
     for r in results:
         trajectory = r.trajectory

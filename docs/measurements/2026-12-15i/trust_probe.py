@@ -1,6 +1,7 @@
 """Probe a trust region on the planner's correction while recovering: where the gate is open and its opening
 keeps a blend (share > 0), the world executes prior + clamp(planned - prior, -delta, delta) per joint instead of
-prior + share * (planned - prior). A variant 'trust=<delta>' (joined with '+' to diag.py's variants):
+prior + share * (planned - prior). A variant 'trust=<delta>' (joined with '+' to diag.py's variants);
+'scale=<delta>' scales the whole correction down until its largest joint's part is delta (its direction kept):
 
     SUITE=full python trust_probe.py ppo lane_change_+0.50 "forward 40 N s @ phase 0.00" trust=0.1
 """
@@ -14,24 +15,29 @@ import diag  # noqa: E402
 
 from rgb_warp.batched import runner  # noqa: E402
 
-DELTA = {"value": None}
+DELTA = {"value": None, "scale": False}
 
 
-def trust_blended(blend, recovering, prior, planned):
+def trust_blended(blend, recovering, prior, planned, clip=None):  # clip: the option this probe predates
     correction = planned - prior
-    clamped = prior + (blend[:, None] > 0) * correction.clamp(-DELTA["value"], DELTA["value"])
+    if DELTA["scale"]:
+        largest = correction.abs().amax(-1, keepdim=True)
+        bounded = correction * torch.clamp(DELTA["value"] / largest.clamp(min=1e-12), max=1.0)
+    else:
+        bounded = correction.clamp(-DELTA["value"], DELTA["value"])
+    clamped = prior + (blend[:, None] > 0) * bounded
     return torch.where(recovering[:, None], clamped, planned)
 
 
 def main() -> None:
     items = sys.argv[4].split("+")
     for item in items:
-        if item.startswith("trust="):
-            DELTA["value"] = float(item[6:])
-    sys.argv[4] = "+".join(i for i in items if not i.startswith("trust=")) or "default"
+        if item.startswith(("trust=", "scale=")):
+            DELTA["value"], DELTA["scale"] = float(item[6:]), item.startswith("scale=")
+    sys.argv[4] = "+".join(i for i in items if not i.startswith(("trust=", "scale="))) or "default"
     if DELTA["value"] is not None:
         runner.blended = trust_blended
-    print("# trust region", DELTA["value"])
+    print("# trust region", DELTA["value"], "scaled" if DELTA["scale"] else "per joint")
     sys.argv.append("--cell")
     diag.main()
 
