@@ -3,7 +3,7 @@ of the planner's correction (the largest joint's |plan - prior|, whether execute
 
     SUITE=full python diag.py fastsac straight_walk "forward 40 N s @ phase 0.50" default 1 [from until step]
 
-The variants are cell_probe.py's (2026-12-15g), plus blend=<x> and on=all|forward (`settings`); with
+The variants are cell_probe.py's (2026-12-15g), plus blend=<x>, on=all|forward and clip=<rad> (`settings`); with
 `--cell` after the variant it prints cell_probe's per-seed summary instead of the traces.
 """
 import os
@@ -41,14 +41,15 @@ def logged_apply(self, plan, t, q_rl):
 
 
 def settings(variant: str):
-    """cell_probe's variants plus blend=<x> (--recovery-blend) and on=all|forward (--recovery-blend-on)."""
-    ours = {"blend": float, "on": str}
+    """cell_probe's variants plus blend=<x> (--recovery-blend), on=all|forward (--recovery-blend-on) and
+    clip=<rad> (--recovery-clip)."""
+    ours = {"blend": float, "on": str, "clip": float}  # clip: --recovery-clip (added 2026-12-15i)
     items = [v.partition("=") for v in variant.split("+")]
     rest = "+".join(k + s + v for k, s, v in items if k not in ours) or "default"
     kind, rob, planner = plain_settings(rest)
     for key, _, value in items:
         if key in ours:
-            field = {"blend": "blend", "on": "blend_on"}[key]
+            field = {"blend": "blend", "on": "blend_on", "clip": "clip"}[key]
             rob = replace(rob, recovery=replace(rob.recovery, **{field: ours[key](value)}))
     return kind, rob, planner
 
