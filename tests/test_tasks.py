@@ -121,6 +121,11 @@ def test_fewer_survivals_get_a_fisher_exact_p_value():
     assert fewer_survive_p(0, 5, 5) == pytest.approx(1 / 252)  # one way in C(10, 5) to deal 5 survivors
     assert fewer_survive_p(2, 4, 5) == pytest.approx(55 / 210)
     assert fewer_survive_p(4, 5, 5) == pytest.approx(0.5) and fewer_survive_p(5, 5, 5) == 1.0
+    fisher_exact = pytest.importorskip("scipy.stats").fisher_exact  # the library's test agrees on every 5-seed cell
+    for rgb in range(6):
+        for rl in range(6):
+            table = [[rgb, 5 - rgb], [rl, 5 - rl]]
+            assert fewer_survive_p(rgb, rl, 5) == pytest.approx(fisher_exact(table, alternative="less")[1])
     rows = [{"rgb_survived": 0, "rl_survived": 5, "survival_p": 1 / 252}, {"rgb_survived": 2, "rl_survived": 4,
              "survival_p": 55 / 210}, {"rgb_survived": 5, "rl_survived": 5, "survival_p": 1.0}]
     assert survival_summary(rows) == "RGB survives less often than RL in 2 cells (1 of them with p < 0.05)"

@@ -1,6 +1,7 @@
 """Probe a trust region on the planner's correction while recovering: where the gate is open and its opening
 keeps a blend (share > 0), the world executes prior + clamp(planned - prior, -delta, delta) per joint instead of
-prior + share * (planned - prior). A variant 'trust=<delta>' (joined with '+' to diag.py's variants);
+prior + share * (planned - prior). A variant 'trust=<delta>' (joined with '+' to diag.py's variants; written
+before --recovery-clip, it does what `diag.py ... blend=1+clip=<delta>` does now);
 'scale=<delta>' scales the whole correction down until its largest joint's part is delta (its direction kept);
 'yawfree=<delta>' bounds every joint but the hip and waist yaw joints (G1 indices 2, 8, 12), which keep it all:
 
