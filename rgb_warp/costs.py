@@ -88,14 +88,37 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
     return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-@register("lateral_position")
-def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None) -> torch.Tensor:
-    """(y - y_des)^2; y_des defaults to the episode's start y."""
+# Why task errors saturate: the weights exp(-(S - S_min)/lambda) are as sharp as the samples' costs are spread,
+# and a quadratic cost's spread grows with the error. After a push or a spin (0.5 m, 90 deg off) the weighting
+# turned greedy (one sample takes all) and its corrections violent (0.5-1.1 rad at a joint), which tipped the robot
+# over where the prior alone walked on. Beyond ``saturation`` the cost grows linearly, so a large error weighs the
+# samples no more sharply than an error of about ``saturation`` does.
+TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: the walk's errors (0.02 m, 0.1 deg) stay quadratic
+
+
+def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
+    """The pseudo-Huber 2 s^2 (sqrt(1 + c / s^2) - 1) of a squared error c with scale s: c for errors well under s,
+    2 s |error| far beyond; ``scale`` None: c itself."""
+    if scale is None:
+        return squared_error
+    return 2 * scale ** 2 * (torch.sqrt(1 + squared_error / scale ** 2) - 1)
+
+
+def _check_saturation(term: str, params: dict) -> None:
+    scale = params["saturation"]
+    if scale is not None and not (isinstance(scale, (int, float)) and 0 < scale < math.inf):
+        raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
+
+
+@register("lateral_position", check=lambda params: _check_saturation("lateral_position", params))
+def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None, saturation=TASK_SATURATION) -> torch.Tensor:
+    """(y - y_des)^2, ``saturated`` beyond ``saturation`` [m]; y_des defaults to the episode's start y."""
     ref = ctx.start_qpos[..., 1:2] if y_des is None else y_des
-    return (rollout.qpos[..., 1] - ref) ** 2
+    return saturated((rollout.qpos[..., 1] - ref) ** 2, saturation)
 
 
 def _check_line_guidance(params: dict) -> None:
+    _check_saturation("heading", params)
     lookahead, deadband, max_angle = params["lookahead"], params["deadband"], params["max_angle"]
     if lookahead is not None and not (isinstance(lookahead, (int, float)) and lookahead > 0):
         raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
@@ -107,17 +130,18 @@ def _check_line_guidance(params: dict) -> None:
 
 @register("heading", check=_check_line_guidance)
 def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2, max_angle=math.pi / 2,
-            y_line=None) -> torch.Tensor:
-    """wrap(yaw - yaw_ref)^2, yaw_ref = yaw_des, or with ``lookahead`` [m] (line-of-sight guidance, walks along x)
-    yaw_des - atan(e / lookahead), at most ``max_angle`` [rad], e the current offset from the line y = y_line
-    (default the start y) beyond ``deadband`` [m]: far off the line the walker heads back to it, which a 0.02 s
-    horizon's lateral cost cannot ask for; within the deadband the reference is yaw_des."""
+            y_line=None, saturation=TASK_SATURATION) -> torch.Tensor:
+    """wrap(yaw - yaw_ref)^2 (``saturated`` beyond ``saturation`` [rad]), yaw_ref = yaw_des, or with ``lookahead``
+    [m] (line-of-sight guidance, walks along x) yaw_des - atan(e / lookahead), at most ``max_angle`` [rad], e the
+    current offset from the line y = y_line (default the start y) beyond ``deadband`` [m]: far off the line the
+    walker heads back to it, which a 0.02 s horizon's lateral cost cannot ask for; within the deadband the
+    reference is yaw_des."""
     if lookahead is not None:
         line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
         offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
         beyond = beyond_deadband(offset, deadband)
         yaw_des = yaw_des - torch.atan(beyond / lookahead).clamp(-max_angle, max_angle)
-    return wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2
+    return saturated(wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2, saturation)
 
 
 @register("base_height")

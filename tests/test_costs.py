@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from rgb_warp.backends.base import Rollout
-from rgb_warp.costs import COST_TERMS, CostContext, CostTerm, TaskCost
+from rgb_warp.costs import COST_TERMS, TASK_SATURATION, CostContext, CostTerm, TaskCost, saturated
 from rgb_warp.schedules import PiecewiseLinear
 from rgb_warp.tasks import SQUAT_REFERENCE, get_task
 
@@ -28,6 +28,10 @@ def _yaw_quat(yaw):
     return torch.tensor([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
+def _huber(error, scale=TASK_SATURATION):
+    return 2 * scale**2 * (math.sqrt(1 + (error / scale) ** 2) - 1)
+
+
 def test_straight_walk_terms_by_hand():
     r = _rollout()
     start = r.qpos0.clone()
@@ -35,32 +39,57 @@ def test_straight_walk_terms_by_hand():
     r.qpos[0, :, 1] = torch.tensor([0.1, 0.2, 0.4])
     r.qpos[1, :, 3:7] = _yaw_quat(0.3)
     S = get_task("straight_walk").cost()(r, _ctx(start))
-    lateral = 25 * (0.0**2 + 0.1**2 + 0.3**2)
+    lateral = 25 * (_huber(0.0) + _huber(0.1) + _huber(0.3))
     assert S[0].item() == pytest.approx(lateral, rel=1e-5)
-    assert S[1].item() == pytest.approx(25 * 3 * 0.1**2 + 25 * 3 * 0.3**2, rel=1e-5)
+    assert S[1].item() == pytest.approx(25 * 3 * _huber(0.1) + 25 * 3 * _huber(0.3), rel=1e-5)
+
+
+def test_task_errors_saturate_beyond_their_scale():
+    """Quadratic well within the scale, linear (2 s |e|) far beyond it, monotone; None: the plain square. The
+    lateral and heading terms saturate at TASK_SATURATION by default; a bad scale is refused when built."""
+    error = torch.tensor([0.0, 0.001, 0.01, 0.1, 1.0, 10.0], dtype=torch.float64)
+    cost = saturated(error**2, 0.1)
+    torch.testing.assert_close(cost[:3], error[:3] ** 2, rtol=3e-3, atol=1e-12)  # c (1 - c / 4 s^2 + ...)
+    assert cost[-1].item() == pytest.approx(2 * 0.1 * 10.0, rel=0.01)
+    assert (cost.diff() > 0).all() and (cost <= error**2).all()
+    assert torch.equal(saturated(error**2, None), error**2)
+    r = _rollout(N=1, T=3)
+    r.qpos[0, :, 1] = 1.0
+    plain = CostTerm("lateral_position", 1.0, {"saturation": None}).evaluate(r, _ctx())
+    torch.testing.assert_close(plain, torch.ones(1, 3))
+    torch.testing.assert_close(CostTerm("lateral_position", 1.0).evaluate(r, _ctx()),
+                               torch.full((1, 3), _huber(1.0)))
+    r.qpos[0, :, 3:7] = _yaw_quat(1.5)
+    torch.testing.assert_close(CostTerm("heading", 1.0, {"saturation": 0.2}).evaluate(r, _ctx()),
+                               torch.full((1, 3), _huber(1.5, 0.2)))
+    for term in ("lateral_position", "heading"):
+        for bad in (0.0, -0.1, math.inf, "big"):
+            with pytest.raises(ValueError, match="saturation must be"):
+                CostTerm(term, 1.0, {"saturation": bad})
 
 
 def test_heading_wraps():
     r = _rollout(N=1, T=3)
     r.qpos[0, :, 3:7] = _yaw_quat(math.pi - 0.1)
-    per_step = COST_TERMS["heading"](r, _ctx(), yaw_des=-math.pi + 0.1)
+    per_step = COST_TERMS["heading"](r, _ctx(), yaw_des=-math.pi + 0.1, saturation=None)
     torch.testing.assert_close(per_step, torch.full((1, 3), 0.2**2), atol=1e-5, rtol=0)
 
 
 def test_heading_points_back_to_the_line_beyond_the_deadband():
     r = _rollout(N=1, T=3)
-    term = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1})
+    term = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "saturation": None})
     r.qpos0[1] = 0.05  # within the deadband: the plain heading cost (reference 0)
     r.qpos[0, :, 3:7] = _yaw_quat(-0.2)
     torch.testing.assert_close(term.evaluate(r, _ctx()), torch.full((1, 3), 0.2**2), atol=1e-6, rtol=0)
     r.qpos0[1] = 0.4  # 0.3 m beyond it, to the left: head right, atan(0.3 / 0.5)
     torch.testing.assert_close(term.evaluate(r, _ctx()), torch.full((1, 3), (math.atan(0.6) - 0.2) ** 2),
                                atol=1e-6, rtol=0)
-    lane = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "y_line": PiecewiseLinear((0, 2), (0, 2))})
+    lane = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "y_line": PiecewiseLinear((0, 2), (0, 2)),
+                                     "saturation": None})
     r.qpos[0, :, 3:7] = _yaw_quat(0.0)  # the line at y = t (1.0 .. 1.004): 0.6 m to the robot's right -> head left
     expected = torch.atan((torch.tensor([1.0, 1.002, 1.004]) - 0.4 - 0.1) / 0.5) ** 2
     torch.testing.assert_close(lane.evaluate(r, _ctx())[0], expected, atol=1e-6, rtol=0)
-    clamped = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "max_angle": 0.3})
+    clamped = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "max_angle": 0.3, "saturation": None})
     torch.testing.assert_close(clamped.evaluate(r, _ctx()), torch.full((1, 3), 0.3**2), atol=1e-6, rtol=0)
     for bad in ({"lookahead": 0.0}, {"lookahead": -1.0}, {"lookahead": 0.5, "deadband": -0.1}, {"max_angle": 0.0}):
         with pytest.raises(ValueError, match="lookahead|deadband|max_angle"):
@@ -88,7 +117,7 @@ def test_regularisers_and_terminal():
     tau_excess = COST_TERMS["torque_limit"](r, ctx, margin=0.9)
     torch.testing.assert_close(tau_excess[0], torch.full((3,), (200.0 - 135.0) ** 2))
     r.qpos[0, :, 1] = torch.tensor([1.0, 2.0, 3.0])
-    terminal = TaskCost([CostTerm("lateral_position", 2.0, {"y_des": 0.0}, terminal=True)])
+    terminal = TaskCost([CostTerm("lateral_position", 2.0, {"y_des": 0.0, "saturation": None}, terminal=True)])
     assert terminal(r, _ctx()).item() == pytest.approx(2 * 9.0)
 
 
@@ -123,13 +152,13 @@ def test_time_varying_reference_for_any_parameter():
     r = _rollout(N=1)
     r.time = torch.tensor([0.0, 1.0, 2.0])
     y_des = PiecewiseLinear((0.0, 2.0), (0.0, 0.4))
-    per_step = CostTerm("lateral_position", 1.0, {"y_des": y_des}).evaluate(r, _ctx())
+    per_step = CostTerm("lateral_position", 1.0, {"y_des": y_des, "saturation": None}).evaluate(r, _ctx())
     torch.testing.assert_close(per_step[0], torch.tensor([0.0, 0.2, 0.4]) ** 2)
 
 
 def test_running_cost_is_per_paper_step_at_any_rollout_dt():
     """The same linear drift sampled by 10 steps of 0.002 s or 5 of 0.004 s: about the same S (Riemann sums)."""
-    cost = get_task("straight_walk").cost()
+    cost = TaskCost.from_spec({"lateral_position": {"weight": 25.0, "saturation": None}})
     totals = {}
     for dt, T in ((0.002, 10), (0.004, 5)):
         times = dt * torch.arange(1, T + 1)
