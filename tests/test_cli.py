@@ -61,6 +61,7 @@ def test_compare_rgb_short(tmp_path, capsys):
     (["--cost-param", "lateral_position.ydes=0.3"], "has no parameter"),
     (["--cost-param", "lateral_position.y_des=2:0.3,1:0"], "strictly increasing"),
     (["--task", "squat", "--cost-param", "heading.yaw_des=0.1"], "has no cost term"),
+    (["--cost-param", "heading.saturation=0"], "saturation must be a number > 0"),
     (["--command", "1,0"], "vx,vy,wz"),
     (["--recovery-blend", "1.5"], "must be in [0, 1]"),
     (["--recovery-clip", "-0.1"], "must be >= 0 or inf"),

@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from rgb_warp.backends.base import Rollout
+from rgb_warp.config import TaskConfig
 from rgb_warp.costs import COST_TERMS, TASK_SATURATION, CostContext, CostTerm, TaskCost, saturated
 from rgb_warp.schedules import PiecewiseLinear
 from rgb_warp.tasks import SQUAT_REFERENCE, get_task
@@ -62,6 +63,8 @@ def test_task_errors_saturate_beyond_their_scale():
     r.qpos[0, :, 3:7] = _yaw_quat(1.5)
     torch.testing.assert_close(CostTerm("heading", 1.0, {"saturation": 0.2}).evaluate(r, _ctx()),
                                torch.full((1, 3), _huber(1.5, 0.2)))
+    walk = TaskConfig(cost_params=("heading.saturation=none",)).build("straight_walk")  # the CLI's way off
+    assert walk.param("heading", "saturation", "unset") is None  # set to None, not left unset
     for term in ("lateral_position", "heading"):
         for bad in (0.0, -0.1, math.inf, "big"):
             with pytest.raises(ValueError, match="saturation must be"):
