@@ -24,6 +24,16 @@ def direction(push: str) -> str:
     return push.split(" ")[0]
 
 
+def print_changes(tables: dict) -> None:
+    """The cells whose verdict or RGB survival differs between two tables of verdicts."""
+    print("cells whose verdict differs (RL | RGB survived, tracking):")
+    for a, b in zip(*tables.values()):
+        if a["holds"] != b["holds"] or a["rgb_survived"] != b["rgb_survived"]:
+            cell = lambda r: (f"{r['rl_survived']}/5 {r['rl_tracking']:.3g} | {r['rgb_survived']}/5 "
+                              f"{r['rgb_tracking']:.3g}{'' if r['holds'] else ' no'}")
+            print(f"  {a['task']}, {a['push'].split(' after')[0]}: {cell(a)}  ->  {cell(b)}")
+
+
 def main() -> None:
     cases = [c for c in full(5) if c.prior == "fastsac"]
     records = {name: load(folder) for name, folder in RUNS.items()}
@@ -37,12 +47,7 @@ def main() -> None:
               f"{sum(r['rgb_survived'] for r in rows)} (RL {sum(r['rl_survived'] for r in rows)}) of "
               f"{5 * len(rows)}; by push, hold / fewer survive: "
               + ", ".join(f"{d} {held[d]} / {fewer[d]}" for d in held))
-    print("cells whose verdict differs (RL | RGB survived, tracking):")
-    for a, b in zip(*tables.values()):
-        if a["holds"] != b["holds"] or a["rgb_survived"] != b["rgb_survived"]:
-            cell = lambda r: (f"{r['rl_survived']}/5 {r['rl_tracking']:.3g} | {r['rgb_survived']}/5 "
-                              f"{r['rgb_tracking']:.3g}{'' if r['holds'] else ' no'}")
-            print(f"  {a['task']}, {a['push'].split(' after')[0]}: {cell(a)}  ->  {cell(b)}")
+    print_changes(tables)
     rgb = [{record_key(r): r["lateral_rmse"] for r in runs if r["controller"] == "rgb"} for runs in records.values()]
     same = sum(rgb[0][k] == rgb[1].get(k) for k in rgb[0])
     print(f"RGB episodes with the same lateral RMSE in both runs: {same} of {len(rgb[0])}")

@@ -5,19 +5,18 @@ hold, survival, survival deficits, by push direction, and the cells whose verdic
 
     python ppo_compare.py
 """
-import json
+import sys
 from collections import Counter
 from pathlib import Path
 
-from rgb_warp.suite import KINDS, full, run_key, verdicts
+from rgb_warp.suite import KINDS, full, record_key, run_key, verdicts
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "2026-12-15i"))
+from grid_compare import load, print_changes  # noqa: E402
+
 RUNS = {"blend 0, quadratic (15g)": HERE.parent / "2026-12-15g" / "h100_full_ppo_partial",
         "saturating costs (17)": HERE / "h100_full_ppo_sat"}
-
-
-def load(folder: Path) -> list[dict]:
-    return [json.loads(line) for line in open(folder / "runs.jsonl")]
 
 
 def summary(name: str, rows: list[dict]) -> None:
@@ -35,7 +34,7 @@ def main() -> None:
     cases = [c for c in full(5) if c.prior == "ppo"]
     records = {name: load(folder) for name, folder in RUNS.items()}
     summary("saturating costs, all cells", verdicts(cases, records["saturating costs (17)"]))
-    keys = [{run_key_of(r) for r in runs} for runs in records.values()]
+    keys = [{record_key(r) for r in runs} for runs in records.values()]
     cells = {c.cell for c in cases}
     complete = {cell for cell in cells
                 if all(run_key(c, k) in ks for ks in keys for c in cases if c.cell == cell for k in KINDS)}
@@ -44,16 +43,7 @@ def main() -> None:
     print(f"cells both grids ran in full: {len(complete)}")
     for name, rows in tables.items():
         summary(name, rows)
-    print("cells whose verdict differs (RL | RGB survived, tracking):")
-    for a, b in zip(*tables.values()):
-        if a["holds"] != b["holds"] or a["rgb_survived"] != b["rgb_survived"]:
-            cell = lambda r: (f"{r['rl_survived']}/5 {r['rl_tracking']:.3g} | {r['rgb_survived']}/5 "
-                              f"{r['rgb_tracking']:.3g}{'' if r['holds'] else ' no'}")
-            print(f"  {a['task']}, {a['push'].split(' after')[0]}: {cell(a)}  ->  {cell(b)}")
-
-
-def run_key_of(record: dict) -> tuple:
-    return record["policy"], record["experiment"], record["push"], record["seed"], record["controller"]
+    print_changes(tables)
 
 
 if __name__ == "__main__":
