@@ -117,7 +117,7 @@ def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None, saturation=
     return saturated((rollout.qpos[..., 1] - ref) ** 2, saturation)
 
 
-def _check_line_guidance(params: dict) -> None:
+def _check_heading(params: dict) -> None:
     _check_saturation("heading", params)
     lookahead, deadband, max_angle = params["lookahead"], params["deadband"], params["max_angle"]
     if lookahead is not None and not (isinstance(lookahead, (int, float)) and lookahead > 0):
@@ -128,7 +128,7 @@ def _check_line_guidance(params: dict) -> None:
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
 
 
-@register("heading", check=_check_line_guidance)
+@register("heading", check=_check_heading)
 def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2, max_angle=math.pi / 2,
             y_line=None, saturation=TASK_SATURATION) -> torch.Tensor:
     """wrap(yaw - yaw_ref)^2 (``saturated`` beyond ``saturation`` [rad]), yaw_ref = yaw_des, or with ``lookahead``
