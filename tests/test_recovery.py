@@ -81,16 +81,21 @@ def fast_setup(assets):
 
 
 def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
-    """Seed 0, a 60 N s push to the left at 1 s: without the gate RGB (paper's mode) tips over, the prior alone
-    and RGB with the gate walk on; an undisturbed walk never yields."""
+    """Seed 0, a 60 N s push to the left at 1 s: without the gate RGB with the paper's (quadratic) costs tips over,
+    the prior alone and RGB with the gate walk on; so does RGB with the default saturating costs and no gate (the
+    weights stay less greedy after the push); an undisturbed walk never yields."""
     walk = replace(get_task("straight_walk"), duration=3.0)
-    pushed = Episode(walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),)), 0)
+    quadratic = walk.with_param("lateral_position", "saturation", None).with_param("heading", "saturation", None)
+    push = (Push.impulse(1.0, 60.0, "left"),)
+    pushed, saturating = Episode(quadratic.with_(pushes=push), 0), Episode(walk.with_(pushes=push), 0)
     config = MPPIConfig(num_samples=32)
     no_gate = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
     off = run_batch(fast_setup, [pushed], "rgb", config, robustness=no_gate)[0]
-    on, calm = run_batch(fast_setup, [pushed, Episode(walk, 0)], "rgb", config)
+    saturated_off = run_batch(fast_setup, [saturating], "rgb", config, robustness=no_gate)[0]
+    on, calm = run_batch(fast_setup, [pushed, Episode(quadratic, 0)], "rgb", config)
     rl = run_batch(fast_setup, [pushed], "rl")[0]
     assert off.trajectory.fell and not rl.trajectory.fell
+    assert not saturated_off.trajectory.fell and saturated_off.stats.recovery_steps == 0
     assert not on.trajectory.fell and on.stats.recovery_steps > 100
     assert calm.stats.recovery_steps == 0 and not calm.trajectory.fell
 
