@@ -93,7 +93,7 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
 # turned greedy (one sample takes all) and its corrections violent (0.5-1.1 rad at a joint), which tipped the robot
 # over where the prior alone walked on. Beyond ``saturation`` the cost grows linearly, so a large error weighs the
 # samples no more sharply than an error of about ``saturation`` does.
-TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: the walk's errors (0.02 m, 0.1 deg) stay quadratic
+TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: FastSAC's walk errors (0.02 m, 0.1 deg) stay quadratic
 
 
 def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:

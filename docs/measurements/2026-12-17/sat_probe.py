@@ -1,7 +1,9 @@
 """Probe saturating task costs: the lateral_position and heading terms' squared error c replaced by the
 pseudo-Huber 2 d^2 (sqrt(1 + c / d^2) - 1): c for errors well under d, 2 d |e| far beyond, so a large task error
 (after a push, a spin) weighs the samples no more greedily than an error of about d does. A variant
-'sat=<d_lateral [m]>,<d_heading [rad]>' (joined with '+' to probe.py's variants):
+'sat=<d_lateral [m]>,<d_heading [rad]>' (joined with '+' to probe.py's variants). The logs of this folder ran it
+on commit b992f32, whose terms were quadratic; on later commits it takes the terms' quadratic form
+(saturation=None) and saturates that with the package's `costs.saturated`, the same bits:
 
     SUITE=full python sat_probe.py fastsac lane_change_+0.30 "left 40 N s @ phase 0.50" sat=0.1,0.1 --cell
 """
@@ -9,7 +11,6 @@ import functools
 import sys
 
 import probe  # noqa: F401  (every RecoveryConfig field and memory= as variants)
-import torch
 
 from rgb_warp import costs  # noqa: E402
 
@@ -19,8 +20,7 @@ plain = dict(costs.COST_TERMS)
 def saturated(name, delta):
     @functools.wraps(plain[name])  # the term's parameters are read from its signature
     def term(rollout, ctx, **params):
-        c = plain[name](rollout, ctx, **params)
-        return 2 * delta ** 2 * (torch.sqrt(1 + c / delta ** 2) - 1)
+        return costs.saturated(plain[name](rollout, ctx, **{**params, "saturation": None}), delta)
     return term
 
 
