@@ -13,10 +13,11 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from datetime import datetime
 from pathlib import Path
 
+from rgb_warp.config import parse_cost_param
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
 from rgb_warp.robustness import RobustnessConfig
@@ -49,6 +50,9 @@ def main(argv=None) -> int:
     p.add_argument("--priors", nargs="+", help="only these priors")
     p.add_argument("--tasks", nargs="+", help="only these tasks (names as in suite.md, e.g. turn_+0.50 squat)")
     p.add_argument("--pushes", nargs="+", help="only pushes whose label starts so (e.g. none, 'left 40')")
+    p.add_argument("--cost-param", nargs="+", default=[], metavar="TERM.PARAM=VALUE",
+                   help="override a cost parameter in every task of the grid that has the term (as run_warp.py's, "
+                        "e.g. lateral_position.saturation=0.2)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes in <out>/runs.jsonl (a suite cut short, same settings) and run the rest")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
@@ -75,7 +79,7 @@ def main(argv=None) -> int:
         p.error("--seeds: the smoke suite has one seed")
     cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
     try:
-        cases = select(cases, args.priors, args.tasks, args.pushes)
+        cases = with_cost_params(select(cases, args.priors, args.tasks, args.pushes), args.cost_param)
     except ValueError as exc:
         p.error(str(exc))
     if args.resume and args.out is None:
@@ -84,6 +88,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     settings = {"suite": args.suite, "seeds": sorted({c.seed for c in cases}), "planner": asdict(planner),
                 "robustness": asdict(robustness), "backend": args.backend}
+    if args.cost_param:  # only when given: folders written before the option resume as they are
+        settings["cost_params"] = args.cost_param
     try:
         earlier = earlier_runs(out, settings) if args.resume else []
     except ValueError as exc:
@@ -152,6 +158,18 @@ def select(cases, priors=None, tasks=None, pushes=None):
         if unmatched:
             raise ValueError(f"--pushes: {unmatched} match no push label of this suite")
         cases = [c for c in cases if any(c.push.startswith(w) for w in pushes)]
+    return cases
+
+
+def with_cost_params(cases, texts):
+    """The cases with each 'term.param=value' set in every task that has the term (validated); one that no task
+    of the slice has is refused (a typo would change nothing)."""
+    for text in texts:
+        term, param, value = parse_cost_param(text)
+        if not any(term in c.task.costs for c in cases):
+            raise ValueError(f"--cost-param {text!r}: no task of this grid has the cost term {term!r}")
+        cases = [replace(c, task=c.task.with_param(term, param, value)) if term in c.task.costs else c
+                 for c in cases]
     return cases
 
 

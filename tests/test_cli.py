@@ -1,3 +1,4 @@
+import importlib.util
 import json
 import subprocess
 import sys
@@ -7,6 +8,8 @@ import pytest
 
 from rgb_warp.cli import main
 from rgb_warp.config import LoopConfig, resolve_loop
+from rgb_warp.suite import full
+from rgb_warp.tasks import get_task
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -116,6 +119,24 @@ def test_suite_slices_are_checked_before_anything_runs(tmp_path):
     assert typo.returncode == 2 and "['trun_+0.50'] not in this suite" in typo.stderr and "turn_+0.50" in typo.stderr
     nothing = _evaluate("--pushes", "up", "--out", str(tmp_path), suite="full")
     assert nothing.returncode == 2 and "--pushes: ['up'] match no push label" in nothing.stderr
+    assert not (tmp_path / "runs.jsonl").exists()
+
+
+def test_suite_cost_params_set_every_task_that_has_the_term(tmp_path):
+    """--cost-param sets a parameter in every task of the slice with that term (the others keep theirs) and is
+    recorded with the settings; a term no task has, or a bad value, is refused before anything runs."""
+    spec = importlib.util.spec_from_file_location("evaluate", ROOT / "scripts" / "evaluate.py")
+    evaluate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(evaluate)
+    cases = evaluate.with_cost_params(full(1), ["lateral_position.saturation=0.2"])
+    lanes = [c for c in cases if "lateral_position" in c.task.costs]
+    assert lanes and all(c.task.param("lateral_position", "saturation") == 0.2 for c in lanes)
+    assert all(c.task.costs == get_task("squat").costs for c in cases if c.task.name == "squat")
+    absent = _evaluate("--tasks", "squat", "--cost-param", "lateral_position.saturation=0.2", "--out",
+                       str(tmp_path), suite="full")
+    assert absent.returncode == 2 and "no task of this grid has the cost term 'lateral_position'" in absent.stderr
+    bad = _evaluate("--cost-param", "lateral_position.saturation=-1", "--out", str(tmp_path), suite="full")
+    assert bad.returncode == 2 and "saturation must be a number > 0" in bad.stderr
     assert not (tmp_path / "runs.jsonl").exists()
 
 
