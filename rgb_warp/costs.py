@@ -106,7 +106,9 @@ def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
 
 def _check_saturation(term: str, params: dict) -> None:
     scale = params["saturation"]
-    if scale is not None and not (isinstance(scale, (int, float)) and 0 < scale < math.inf):
+    # a bool is an int to Python: True would pass as a 1 m / 1 rad scale
+    if scale is not None and not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
+                                  and 0 < scale < math.inf):
         raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
 
 

@@ -66,7 +66,7 @@ def test_task_errors_saturate_beyond_their_scale():
     walk = TaskConfig(cost_params=("heading.saturation=none",)).build("straight_walk")  # the CLI's way off
     assert walk.param("heading", "saturation", "unset") is None  # set to None, not left unset
     for term in ("lateral_position", "heading"):
-        for bad in (0.0, -0.1, math.inf, "big"):
+        for bad in (0.0, -0.1, math.inf, "big", True):
             with pytest.raises(ValueError, match="saturation must be"):
                 CostTerm(term, 1.0, {"saturation": bad})
 
