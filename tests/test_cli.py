@@ -123,8 +123,8 @@ def test_suite_slices_are_checked_before_anything_runs(tmp_path):
 
 
 def test_suite_cost_params_set_every_task_that_has_the_term(tmp_path):
-    """--cost-param sets a parameter in every task of the slice with that term (the others keep theirs) and is
-    recorded with the settings; a term no task has, or a bad value, is refused before anything runs."""
+    """--cost-param sets a parameter in every task of the slice with that term (the others keep theirs); a term no
+    task has, or a bad value, is refused before anything runs."""
     spec = importlib.util.spec_from_file_location("evaluate", ROOT / "scripts" / "evaluate.py")
     evaluate = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(evaluate)
