@@ -14,20 +14,13 @@ import os
 from rgb_warp.suite import BatchJob, Case, EpisodeJob, batch_jobs, episode_jobs
 
 
-def _set_threads() -> None:
+def _run(job: EpisodeJob | BatchJob) -> list[dict]:
+    """A Ray task: one job's records (an episode's one, a batch's several), torch on the cores Ray gave it."""
     import torch
 
     torch.set_num_threads(max(1, int(os.environ.get("RGB_WARP_EPISODE_THREADS", "1"))))
-
-
-def _episode(job: EpisodeJob) -> list[dict]:
-    _set_threads()
-    return [job.run()]
-
-
-def _batch(job: BatchJob) -> list[dict]:
-    _set_threads()
-    return job.run()
+    records = job.run()
+    return records if isinstance(records, list) else [records]
 
 
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
@@ -49,11 +42,10 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
     if gpus_per_episode > 0 and resources.get("GPU", 0) < gpus_per_episode:
         raise RuntimeError(f"the Ray cluster has {resources.get('GPU', 0)} GPUs; an episode asks for "
                            f"{gpus_per_episode}")
+    task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_run)
     if engine == "batched":
-        task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_batch)
         jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
     else:
-        task = ray.remote(num_cpus=cpus_per_episode, num_gpus=gpus_per_episode)(_episode)
         jobs = [EpisodeJob(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
     # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
     gpu_free = engine != "batched" or backend != "warp"

@@ -34,8 +34,10 @@ class CostContext:
 
     start_qpos: [nq] the episode's initial state (e.g. the straight walk's lateral reference);
     command: [3] the (vx, vy, wz) the prior was given for this plan; prior_targets: [T, J] the prior's
-    (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits.
-    A planner of a batch of episodes gives start_qpos, command and prior_targets per rollout ([N, .])."""
+    (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits;
+    drift: [2] the pelvis' world-frame horizontal velocity averaged over the last ~0.5 s (None where the caller
+    has none). A planner of a batch of episodes gives start_qpos, command, prior_targets and drift per rollout
+    ([N, .])."""
 
     start_qpos: torch.Tensor
     command: torch.Tensor
@@ -43,6 +45,7 @@ class CostContext:
     kp: torch.Tensor
     kd: torch.Tensor
     effort_limit: torch.Tensor
+    drift: torch.Tensor | None = None
 
 
 def register(name: str, replace: bool = False, check: Callable[[dict], None] | None = None):
@@ -112,11 +115,35 @@ def _check_saturation(term: str, params: dict) -> None:
         raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
 
 
-@register("lateral_position", check=lambda params: _check_saturation("lateral_position", params))
-def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None, saturation=TASK_SATURATION) -> torch.Tensor:
-    """(y - y_des)^2, ``saturated`` beyond ``saturation`` [m]; y_des defaults to the episode's start y."""
+# Why the lateral error is taken ahead at the drift: over a 0.02 s horizon the lateral cost rewards speed toward
+# the line and nothing slows the robot before it arrives, so after a lane change RGB reached its lane still
+# stepping sideways at the gait's fastest, and a push the same way then felled it (5 of 5, where the prior alone,
+# handed the robot 0.5 s before the push, fell in none). Shifted by where the average velocity carries the pelvis
+# in ``drift_lookahead`` s, the planner stops pushing toward a line the robot is already drifting onto. The average
+# (~0.5 s) leaves the gait's sway out: the instantaneous velocity instead made the planner fight the sway.
+DRIFT_LOOKAHEAD = 0.0  # [s]
+
+
+def _check_lateral(params: dict) -> None:
+    _check_saturation("lateral_position", params)
+    lookahead = params["drift_lookahead"]
+    if isinstance(lookahead, bool) or not (isinstance(lookahead, (int, float)) and 0 <= lookahead < math.inf):
+        raise ValueError(f"cost term 'lateral_position': drift_lookahead must be a number >= 0 [s], got {lookahead!r}")
+
+
+@register("lateral_position", check=_check_lateral)
+def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None, saturation=TASK_SATURATION,
+                     drift_lookahead=DRIFT_LOOKAHEAD) -> torch.Tensor:
+    """(y + drift_lookahead x drift_y - y_des)^2, ``saturated`` beyond ``saturation`` [m]; y_des defaults to the
+    episode's start y, drift_y is the pelvis' average lateral velocity (CostContext.drift)."""
     ref = ctx.start_qpos[..., 1:2] if y_des is None else y_des
-    return saturated((rollout.qpos[..., 1] - ref) ** 2, saturation)
+    y = rollout.qpos[..., 1]
+    if drift_lookahead:
+        if ctx.drift is None:
+            raise ValueError("cost term 'lateral_position': drift_lookahead > 0 needs the pelvis' drift velocity "
+                             "in the cost context (CostContext.drift)")
+        y = y + drift_lookahead * ctx.drift[..., 1:2]
+    return saturated((y - ref) ** 2, saturation)
 
 
 def _check_heading(params: dict) -> None:

@@ -291,9 +291,9 @@ class KnotMPPI:
         step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * backend.timestep
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         H = config.num_knots
-        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command (| the
+        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command | drift (| the
         # rollouts' prior context)], each [E, .]
-        self._sizes = (E * H * D, E * H * D, E * 3)
+        self._sizes = (E * H * D, E * H * D, E * 3, E * 2)
         self.rollout_prior = rollout_prior
         if config.prior_in_loop != (rollout_prior is not None):
             raise ValueError("MPPIConfig.prior_in_loop needs a RolloutPrior (and a RolloutPrior needs prior_in_loop)")
@@ -335,10 +335,12 @@ class KnotMPPI:
         return torch.clamp(knots, self.lower, self.upper)
 
     def plan(self, state: SimState, mean_knots: torch.Tensor, prior_knots: torch.Tensor | None = None,
-             command=(0.0, 0.0, 0.0), prior_step: int = 0, prior_context: PriorContext | None = None) -> Plan:
+             command=(0.0, 0.0, 0.0), prior_step: int = 0, prior_context: PriorContext | None = None,
+             drift=(0.0, 0.0)) -> Plan:
         """Refine ``mean_knots`` [H, D] from ``state`` (D: the joints; prior in the loop, 3 command offsets
         after them); ``prior_knots`` (default: the mean) are the prior's
-        un-refined knots, ``command`` the prior's (vx, vy, wz) (both for the cost context); ``prior_context``:
+        un-refined knots, ``command`` the prior's (vx, vy, wz), ``drift`` the pelvis' recent average world-frame
+        (vx, vy) (all three for the cost context); ``prior_context``:
         the world's prior at ``state`` (prior-in-the-loop mode only; the plan must start at a policy step).
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
@@ -351,7 +353,8 @@ class KnotMPPI:
             raise ValueError(f"knots have shapes {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}; "
                              f"the planner expects {self._shape} (knots x channels: joints, prior in the loop "
                              f"also 3 command offsets)")
-        inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32)]
+        inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32),
+                  torch.as_tensor(drift, dtype=torch.float32).reshape(-1)]
         if self.rollout_prior is not None:
             if prior_context is None:
                 raise ValueError("the prior-in-the-loop planner needs the world's prior context for each plan")
@@ -381,16 +384,22 @@ class KnotMPPI:
                     prior_knots[0, : self.num_joints].numpy(), prior_step, costs, ess, int(diverged), all_diverged)
 
     def plan_batch(self, states: StartStates, mean_knots: torch.Tensor, prior_knots: torch.Tensor,
-                   command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                   command: torch.Tensor, drift: torch.Tensor | None = None
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """One plan for each of the E episodes, from their states: mean and prior knots [E, H, J], commands
-        [E, 3] (device tensors) -> (refined knots [E, H, J], costs [E, N], stats [E, 5]: ESS, diverged,
-        overflowed, any finite, noise scale), device tensors the next plan overwrites. No host sync."""
+        [E, 3], drifts [E, 2] (``plan``'s; None: zero) (device tensors) -> (refined knots [E, H, J], costs
+        [E, N], stats [E, 5]: ESS, diverged, overflowed, any finite, noise scale), device tensors the next plan
+        overwrites. No host sync."""
         E, (H, D) = self.num_episodes, self._shape
         if tuple(mean_knots.shape) != (E, H, D) or tuple(prior_knots.shape) != (E, H, D) \
-                or tuple(command.shape) != (E, 3):
-            raise ValueError(f"plan_batch got knots {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)} and "
-                             f"commands {tuple(command.shape)}; expected ({E}, {H}, {D}) and ({E}, 3)")
-        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), command.reshape(-1)], out=self._inputs)
+                or tuple(command.shape) != (E, 3) or (drift is not None and tuple(drift.shape) != (E, 2)):
+            raise ValueError(f"plan_batch got knots {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}, "
+                             f"commands {tuple(command.shape)} and drifts "
+                             f"{None if drift is None else tuple(drift.shape)}; expected ({E}, {H}, {D}), ({E}, 3) "
+                             f"and ({E}, 2)")
+        drift = command.new_zeros(E, 2) if drift is None else drift
+        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), command.reshape(-1), drift.reshape(-1)],
+                  out=self._inputs)
         self.backend.load_states(states)
         return self._run()
 
@@ -419,21 +428,21 @@ class KnotMPPI:
         self._copied.synchronize()
         return self._host_buffer.clone()  # the plan keeps its own copy; the buffer serves the next plan
 
-    def _context(self, prior_knots: torch.Tensor, command: torch.Tensor) -> CostContext:
+    def _context(self, prior_knots: torch.Tensor, command: torch.Tensor, drift: torch.Tensor) -> CostContext:
         kp, kd, limit = self._gains
         prior_targets = spline.interpolate(prior_knots, self.W)[..., : self.num_joints]
         N = self.config.num_samples
         return CostContext(per_rollout(self._start, N), per_rollout(command, N), per_rollout(prior_targets, N),
-                           kp, kd, limit)
+                           kp, kd, limit, per_rollout(drift, N))
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
         """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots [E, H, D], last
         costs [E, N], stats [E, 5]: ESS, diverged, overflowed, any finite, the sampler's noise scale).
         ``run(targets [E * N, T, J])`` rolls out from the loaded states."""
         E, N = self.num_episodes, self.config.num_samples
-        mean_flat, prior_flat, command, *context = torch.split(self._inputs, self._sizes)
+        mean_flat, prior_flat, command, drift, *context = torch.split(self._inputs, self._sizes)
         base, prior = mean_flat.view(E, *self._shape), prior_flat.view(E, *self._shape)
-        ctx = self._context(prior, command.view(E, 3))
+        ctx = self._context(prior, command.view(E, 3), drift.view(E, 2))
         mean = base
         diverged = torch.zeros(E, device=self.device)
         overflowed = torch.zeros(E, device=self.device)

@@ -89,9 +89,11 @@ class RecoveryGate:
             # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
+        jump = measured = velocity - self.average
+        # the average is also the planners' drift velocity (CostContext.drift): kept with the gate off too
+        self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
-        jump = measured = velocity - self.average
         if self.config.axis != "all" or self.config.blend_on == "forward":
             forward, lateral = heading_components(jump, qpos.to(jump.dtype))
         if self.config.axis != "all":
@@ -102,7 +104,6 @@ class RecoveryGate:
             from_behind = (forward > lateral.abs())[:, 0]
             self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
-        self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
         return t <= self.until + 1e-9
 
 

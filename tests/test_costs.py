@@ -71,6 +71,25 @@ def test_task_errors_saturate_beyond_their_scale():
                 CostTerm(term, 1.0, {"saturation": bad})
 
 
+def test_lateral_error_is_taken_ahead_at_the_drift():
+    """drift_lookahead T: the lateral error is y + T x the context's average lateral velocity - y_des, per rollout
+    of a batch of episodes; 0: the plain error; a context without a drift or a bad T is refused."""
+    r = _rollout(N=2, T=3)
+    r.qpos[:, :, 1] = 0.1
+    ctx = _ctx()
+    ctx.drift = torch.tensor([[0.0, 0.2], [0.3, -0.2]])  # [N, 2] world-frame (vx, vy), one row per rollout
+    term = lambda T: CostTerm("lateral_position", 1.0, {"saturation": None, "drift_lookahead": T})
+    torch.testing.assert_close(term(0.5).evaluate(r, ctx), torch.tensor([[0.2**2] * 3, [0.0] * 3]))
+    torch.testing.assert_close(term(0.0).evaluate(r, ctx), torch.full((2, 3), 0.1**2))
+    ctx.drift = None
+    torch.testing.assert_close(term(0.0).evaluate(r, ctx), torch.full((2, 3), 0.1**2))
+    with pytest.raises(ValueError, match="drift velocity"):
+        term(0.5).evaluate(r, ctx)
+    for bad in (-0.1, math.inf, "long", True):
+        with pytest.raises(ValueError, match="drift_lookahead must be"):
+            term(bad)
+
+
 def test_heading_wraps():
     r = _rollout(N=1, T=3)
     r.qpos[0, :, 3:7] = _yaw_quat(math.pi - 0.1)

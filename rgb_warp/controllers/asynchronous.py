@@ -29,7 +29,8 @@ class AsyncRGB(RGBController):
         super().reset(data)
         self._cond = threading.Condition()
         self._stop = threading.Event()
-        self._snapshot: tuple | None = None  # (sequence, state, prior target, its generation, command, context)
+        # (sequence, state, prior target, its generation, command, context, drift)
+        self._snapshot: tuple | None = None
         self._taken = 0  # sequence number of the newest snapshot a planner took
         self._error: BaseException | None = None
         self._threads: list[threading.Thread] = []
@@ -115,7 +116,7 @@ class AsyncRGB(RGBController):
             if offer:
                 sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
                 self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
-                                  self.prior.current_command, context)
+                                  self.prior.current_command, context, self.drift())
                 self._cond.notify()
         return self.executed(recovering, latest, data.time, q_rl)
 

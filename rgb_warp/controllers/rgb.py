@@ -99,6 +99,12 @@ class RGBController:
         self.stats.recovery_steps += yielding
         return yielding
 
+    def drift(self) -> np.ndarray:
+        """The pelvis' world-frame (vx, vy) averaged over ~0.5 s (the gate's running average; zero before the
+        first step): the plans' CostContext.drift."""
+        average = self.gate.average
+        return np.zeros(2) if average is None else average[0].numpy().copy()
+
     def planner_stats(self) -> PlannerStats:
         """The planners' statistics of this episode, merged."""
         merged = PlannerStats()
@@ -135,11 +141,12 @@ class RGBController:
         return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
-                  command: np.ndarray, context=None) -> AppliedPlan:
+                  command: np.ndarray, context=None, drift=(0.0, 0.0)) -> AppliedPlan:
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
         mean = self.mean_knots(state.time, prior_knots, generation)
-        plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context)
+        plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context,
+                            drift=drift)
         self.stats.plan_latencies.append(time.perf_counter() - start)
         self.stats.plan_times.append(state.time)
         return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps))
