@@ -121,7 +121,7 @@ def _check_saturation(term: str, params: dict) -> None:
 # handed the robot 0.5 s before the push, fell in none). Shifted by where the average velocity carries the pelvis
 # in ``drift_lookahead`` s, the planner stops pushing toward a line the robot is already drifting onto. The average
 # (~0.5 s) leaves the gait's sway out: the instantaneous velocity instead made the planner fight the sway.
-DRIFT_LOOKAHEAD = 0.0  # [s]
+DRIFT_LOOKAHEAD = 0.5  # [s]
 
 
 def _check_lateral(params: dict) -> None:

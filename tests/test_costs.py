@@ -14,7 +14,8 @@ def _ctx(start=None, command=(0.0, 0.0, 0.0), prior=None, kp=None, kd=None, limi
     z = torch.zeros(29)
     return CostContext(torch.zeros(36) if start is None else start, torch.tensor(command),
                        torch.zeros(T, 29) if prior is None else prior, z if kp is None else kp,
-                       z if kd is None else kd, torch.full((29,), torch.inf) if limit is None else limit)
+                       z if kd is None else kd, torch.full((29,), torch.inf) if limit is None else limit,
+                       torch.zeros(2))
 
 
 def _rollout(N=2, T=3):

@@ -74,7 +74,7 @@ def test_parity_rollouts(backends, start_states, info, name):
 def _context(start: torch.Tensor, device) -> CostContext:
     zeros = torch.zeros(29, device=device)
     return CostContext(start.to(device), torch.zeros(3, device=device), torch.zeros(T, 29, device=device), zeros,
-                       zeros, zeros + torch.inf)
+                       zeros, zeros + torch.inf, torch.zeros(2, device=device))
 
 
 @pytest.mark.slow
