@@ -91,7 +91,7 @@ class RecoveryGate:
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
         jump = measured = velocity - self.average
         # the average is also the planners' drift velocity (CostContext.drift): kept with the gate off too
-        self.average = self.average + (self.dt / self.config.time_constant) * (velocity - self.average)
+        self.average = self.average + (self.dt / self.config.time_constant) * jump
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
         if self.config.axis != "all" or self.config.blend_on == "forward":

@@ -82,9 +82,10 @@ def fast_setup(assets):
 
 def test_gate_keeps_rgb_up_where_the_paper_planner_falls(fast_setup):
     """Seed 0, a 60 N s push to the left at 1 s: without the gate RGB with the paper's (quadratic) costs tips over,
-    the prior alone and RGB with the gate walk on; so does RGB with the default saturating costs and no gate (the
-    weights stay less greedy after the push); an undisturbed walk never yields."""
-    walk = replace(get_task("straight_walk"), duration=3.0)
+    the prior alone and RGB with the gate walk on; so does RGB with saturating costs and no gate (the weights stay
+    less greedy after the push; the lateral error taken now, not ahead at the drift); an undisturbed walk never
+    yields."""
+    walk = replace(get_task("straight_walk"), duration=3.0).with_param("lateral_position", "drift_lookahead", 0.0)
     quadratic = walk.with_param("lateral_position", "saturation", None).with_param("heading", "saturation", None)
     push = (Push.impulse(1.0, 60.0, "left"),)
     pushed, saturating = Episode(quadratic.with_(pushes=push), 0), Episode(walk.with_(pushes=push), 0)
