@@ -107,11 +107,14 @@ def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
     return 2 * scale ** 2 * (torch.sqrt(1 + squared_error / scale ** 2) - 1)
 
 
+def _is_number(value) -> bool:
+    """An int or a float, not a bool (a bool is an int to Python: True would pass as 1 m, 1 rad or 1 s)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _check_saturation(term: str, params: dict) -> None:
     scale = params["saturation"]
-    # a bool is an int to Python: True would pass as a 1 m / 1 rad scale
-    if scale is not None and not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
-                                  and 0 < scale < math.inf):
+    if scale is not None and not (_is_number(scale) and 0 < scale < math.inf):
         raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
 
 
@@ -127,7 +130,7 @@ DRIFT_LOOKAHEAD = 0.5  # [s]
 def _check_lateral(params: dict) -> None:
     _check_saturation("lateral_position", params)
     lookahead = params["drift_lookahead"]
-    if isinstance(lookahead, bool) or not (isinstance(lookahead, (int, float)) and 0 <= lookahead < math.inf):
+    if not (_is_number(lookahead) and 0 <= lookahead < math.inf):
         raise ValueError(f"cost term 'lateral_position': drift_lookahead must be a number >= 0 [s], got {lookahead!r}")
 
 

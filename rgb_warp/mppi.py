@@ -353,8 +353,11 @@ class KnotMPPI:
             raise ValueError(f"knots have shapes {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}; "
                              f"the planner expects {self._shape} (knots x channels: joints, prior in the loop "
                              f"also 3 command offsets)")
+        drift = torch.as_tensor(drift, dtype=torch.float32)
+        if drift.shape != (2,):  # the input buffer's slot: a wrong size would fail in the copy, far from here
+            raise ValueError(f"drift must be the pelvis' world-frame (vx, vy), shape (2,); got {tuple(drift.shape)}")
         inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32),
-                  torch.as_tensor(drift, dtype=torch.float32).reshape(-1)]
+                  drift]
         if self.rollout_prior is not None:
             if prior_context is None:
                 raise ValueError("the prior-in-the-loop planner needs the world's prior context for each plan")

@@ -192,6 +192,8 @@ def test_cost_context_carries_prior_targets_and_command():
 def test_wrong_knot_shape_is_refused():
     with pytest.raises(ValueError, match="knots x channels"):
         _planner().plan(STATE, torch.zeros(3, 3))
+    with pytest.raises(ValueError, match="drift must be"):
+        _planner().plan(STATE, torch.zeros(2, 3), drift=(0.1, 0.0, 0.0))
 
 
 def test_spread_temperature_is_scale_free():
