@@ -91,6 +91,17 @@ def test_lateral_error_is_taken_ahead_at_the_drift():
             term(bad)
 
 
+def test_bad_heading_parameters_are_refused():
+    """The line guidance's lookahead, deadband and max_angle: numbers in range, never a bool (True is 1 to
+    Python), nan or inf; the term builds with good ones."""
+    term = lambda **params: CostTerm("heading", 1.0, params)
+    term(lookahead=0.5, deadband=0.2, max_angle=0.3)
+    for name, bad in [("lookahead", 0.0), ("lookahead", math.inf), ("lookahead", True), ("deadband", -0.1),
+                      ("deadband", math.nan), ("deadband", False), ("max_angle", 2.0), ("max_angle", True)]:
+        with pytest.raises(ValueError, match=f"{name} must be"):
+            term(**{name: bad})
+
+
 def test_heading_wraps():
     r = _rollout(N=1, T=3)
     r.qpos[0, :, 3:7] = _yaw_quat(math.pi - 0.1)
