@@ -153,9 +153,10 @@ def _check_heading(params: dict) -> None:
     _check_saturation("heading", params)
     lookahead, deadband, max_angle = params["lookahead"], params["deadband"], params["max_angle"]
     if lookahead is not None and not (_is_number(lookahead) and 0 < lookahead < math.inf):
-        raise ValueError(f"cost term 'heading': lookahead must be a number > 0 [m] (or None: off), got {lookahead!r}")
+        raise ValueError(f"cost term 'heading': lookahead must be a finite number > 0 [m] (or None: off), "
+                         f"got {lookahead!r}")
     if not (_is_number(deadband) and 0 <= deadband < math.inf):
-        raise ValueError(f"cost term 'heading': deadband must be a number >= 0 [m], got {deadband!r}")
+        raise ValueError(f"cost term 'heading': deadband must be a finite number >= 0 [m], got {deadband!r}")
     if not (_is_number(max_angle) and 0 < max_angle <= math.pi / 2):
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
 
