@@ -115,8 +115,7 @@ def _is_number(value) -> bool:
 def _check_saturation(term: str, params: dict) -> None:
     scale = params["saturation"]
     if scale is not None and not (_is_number(scale) and 0 < scale < math.inf):
-        raise ValueError(f"cost term {term!r}: saturation must be a finite number > 0 (or None: quadratic), "
-                         f"got {scale!r}")
+        raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
 
 
 # Why the lateral error is taken ahead at the drift: over a 0.02 s horizon the lateral cost rewards speed toward
@@ -132,8 +131,7 @@ def _check_lateral(params: dict) -> None:
     _check_saturation("lateral_position", params)
     lookahead = params["drift_lookahead"]
     if not (_is_number(lookahead) and 0 <= lookahead < math.inf):
-        raise ValueError(f"cost term 'lateral_position': drift_lookahead must be a finite number >= 0 [s], "
-                         f"got {lookahead!r}")
+        raise ValueError(f"cost term 'lateral_position': drift_lookahead must be a number >= 0 [s], got {lookahead!r}")
 
 
 @register("lateral_position", check=_check_lateral)
