@@ -28,6 +28,10 @@ LEG_JOINT_WORDS = ("hip", "knee", "ankle")
 TEMPERATURE_MODES = ("absolute", "spread")
 
 
+def _is_leg(joint_name: str) -> bool:
+    return any(w in joint_name for w in LEG_JOINT_WORDS)
+
+
 def _joints(text: str):
     return text if text in ("all", "legs", "none") else [j.strip() for j in text.split(",")]
 
@@ -43,6 +47,9 @@ class MPPIConfig:
     num_knots: int = option(2, flags=("--knots",), parse=positive(int), help="H")
     interpolation: str = option("cubic", choices=spline.KINDS)
     sigma: float | Sequence[float] = option(0.2, parse=positive(float), help="knot noise std [rad], all sampled joints")
+    leg_sigma: float | None = option(None, parse=positive(float),
+                                     help="[rad] knot noise std of the sampled leg joints (hip, knee, ankle) "
+                                          "instead of sigma; none: sigma")
     # mirrored: +-e pairs (antithetic), which leave no random jitter on the executed targets in directions the
     # costs do not see (measured: the walk keeps the prior's speed); independent: the paper's
     noise: str = option("mirrored", choices=NOISE_KINDS, help="knot noise: +-e pairs (mirrored) or independent")
@@ -79,6 +86,10 @@ class MPPIConfig:
         sigmas = [self.sigma] if isinstance(self.sigma, (int, float)) else list(self.sigma)
         if not sigmas or not all(math.isfinite(s) and s > 0 for s in sigmas):
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
+        leg_sigma = self.leg_sigma
+        if leg_sigma is not None and (isinstance(leg_sigma, bool) or not isinstance(leg_sigma, (int, float))
+                                      or not (math.isfinite(leg_sigma) and leg_sigma > 0)):
+            raise ValueError(f"leg_sigma must be a finite number > 0 (or None: sigma), got {self.leg_sigma!r}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
         if self.noise not in NOISE_KINDS:
@@ -112,7 +123,7 @@ class MPPIConfig:
         if self.joints == "none":
             return []
         if self.joints == "legs":
-            return [i for i, n in enumerate(joint_names) if any(w in n for w in LEG_JOINT_WORDS)]
+            return [i for i, n in enumerate(joint_names) if _is_leg(n)]
         unknown = [j for j in self.joints if j not in joint_names]
         if unknown:
             raise ValueError(f"unknown joint names in MPPIConfig.joints: {unknown}")
@@ -272,6 +283,9 @@ class KnotMPPI:
         D = J + COMMAND_CHANNELS if config.prior_in_loop else J
         sigma = torch.zeros(D, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
+        if config.leg_sigma is not None:
+            legs = [i for i in sampled.tolist() if _is_leg(joint_names[i])]
+            sigma[legs] = config.leg_sigma
         sigma[J:] = config.command_sigma
         self.generators = [torch.Generator(device=self.device).manual_seed(seed) for seed in seeds]
         self.generator = self.generators[0]

@@ -39,6 +39,9 @@ def test_diverged_samples_get_no_weight():
         ({"interpolation": "quintic"}, "interpolation"),
         ({"iterations": 0}, "iterations"),
         ({"noise": "sobol"}, "noise"),
+        ({"leg_sigma": 0.0}, "leg_sigma"),
+        ({"leg_sigma": math.nan}, "leg_sigma"),
+        ({"leg_sigma": True}, "leg_sigma"),
     ],
 )
 def test_invalid_config_rejected(kwargs, match):
@@ -106,6 +109,13 @@ def test_equal_costs_near_a_limit_do_not_drift():
     mean = torch.tensor([[0.95, 0.0, -0.95]] * 2)
     plan = planner.plan(STATE, mean)
     torch.testing.assert_close(plan.knots, mean, atol=0.02, rtol=0)
+
+
+def test_leg_sigma_sets_the_noise_of_the_leg_joints_only():
+    cfg = MPPIConfig(num_samples=8, horizon=0.02, num_knots=2, sigma=0.3, leg_sigma=0.1)
+    planner = KnotMPPI(cfg, ScriptedBackend(8, 10), ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"],
+                       RANGE, SUM)
+    torch.testing.assert_close(planner.sampler.sigma, torch.tensor([0.1, 0.3, 0.1]))
 
 
 def test_mirrored_noise_comes_in_pairs_that_cancel_where_the_cost_is_symmetric():
