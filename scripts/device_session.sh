@@ -30,7 +30,7 @@ for step in "$@"; do
     parity) timeout 200 python -m pytest -q -x -p no:cacheprovider -k "cuda or graphed" $REPO/tests/test_warp_parity.py > $OUT/parity.log 2>&1; tail -3 $OUT/parity.log ;;
     profile) timeout 240 python $REPO/scripts/profile_throughput.py --samples 128 1024 8192 --max-cpu-samples 1024 --plans 100 --warmup 5 --overhead --json $OUT/throughput_full.json > $OUT/profile_full.log 2>&1; tail -14 $OUT/profile_full.log ;;
     async_n1024) python $REPO/scripts/run_warp.py --controller rgb --backend warp --mode async -N 1024 --no-progress --out $OUT/async_n1024 > $OUT/async_n1024.log 2>&1; tail -60 $OUT/async_n1024.log ;;
-    main3) timeout 420 python $REPO/scripts/run_warp.py --no-progress --seed 0 1 2 --out $OUT/main3 > $OUT/main3.log 2>&1; grep -vE "^\[|^  note" $OUT/main3.log | grep -vE "^$" | head -90 ;;
+    main3) timeout 420 python $REPO/scripts/run_warp.py --no-progress --seed 0 1 2 ${MAIN_ARGS:-} --out $OUT/main3 > $OUT/main3.log 2>&1; grep -vE "^\[|^  note" $OUT/main3.log | grep -vE "^$" | head -90 ;;
     main) timeout 130 python $REPO/scripts/run_warp.py --no-progress --out $OUT/main > $OUT/main.log 2>&1; grep -E "==|metric|RMSE|fell|drift|rate|stale|latency|factor|WARN" $OUT/main.log ;;
     kernel_cache) timeout 300 python -c "
 import time, torch, rgb_warp.backends.warp as B, warp as wp
