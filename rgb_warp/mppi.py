@@ -49,7 +49,7 @@ class MPPIConfig:
     sigma: float | Sequence[float] = option(0.2, parse=positive(float), help="knot noise std [rad], all sampled joints")
     leg_sigma: float | None = option(None, parse=positive(float),
                                      help="[rad] knot noise std of the sampled leg joints (hip, knee, ankle) "
-                                          "instead of sigma; none: sigma")
+                                          "instead of sigma; unset: sigma")
     # mirrored: +-e pairs (antithetic), which leave no random jitter on the executed targets in directions the
     # costs do not see (measured: the walk keeps the prior's speed); independent: the paper's
     noise: str = option("mirrored", choices=NOISE_KINDS, help="knot noise: +-e pairs (mirrored) or independent")
