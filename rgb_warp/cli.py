@@ -26,7 +26,7 @@ from rgb_warp.config import RunConfig, resolve  # noqa: E402
 from rgb_warp.factory import Setup, load_setup, make_controller  # noqa: E402
 from rgb_warp.loop import run_task  # noqa: E402
 from rgb_warp.metrics import episode_record  # noqa: E402
-from rgb_warp.options import add_arguments, from_args  # noqa: E402
+from rgb_warp.options import add_arguments, from_args, is_number  # noqa: E402
 from rgb_warp.prior import PolicyFileError  # noqa: E402
 from rgb_warp.tasks import Task  # noqa: E402
 
@@ -97,7 +97,7 @@ def summarise(runs: list[dict]) -> dict:
         values = [r.get(key) for r in runs]
         if all(isinstance(v, bool) for v in values):
             out[key] = {"count": int(sum(values)), "of": len(values)}
-        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        elif all(is_number(v) for v in values):
             arr = np.array(values, dtype=float)
             out[key] = {"mean": float(arr.mean()), "std": float(arr.std()), "min": float(arr.min()),
                         "max": float(arr.max())}

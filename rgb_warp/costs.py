@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import torch
 
 from rgb_warp.backends.base import Rollout
+from rgb_warp.options import is_number
 from rgb_warp.schedules import PerEpisode, PiecewiseLinear
 
 CostFn = Callable[..., torch.Tensor]
@@ -107,14 +108,9 @@ def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
     return 2 * scale ** 2 * (torch.sqrt(1 + squared_error / scale ** 2) - 1)
 
 
-def _is_number(value) -> bool:
-    """An int or a float, not a bool (a bool is an int to Python: True would pass as 1 m, 1 rad or 1 s)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 def _check_saturation(term: str, params: dict) -> None:
     scale = params["saturation"]
-    if scale is not None and not (_is_number(scale) and 0 < scale < math.inf):
+    if scale is not None and not (is_number(scale) and 0 < scale < math.inf):
         raise ValueError(f"cost term {term!r}: saturation must be a number > 0 (or None: quadratic), got {scale!r}")
 
 
@@ -130,7 +126,7 @@ DRIFT_LOOKAHEAD = 0.5  # [s]
 def _check_lateral(params: dict) -> None:
     _check_saturation("lateral_position", params)
     lookahead = params["drift_lookahead"]
-    if not (_is_number(lookahead) and 0 <= lookahead < math.inf):
+    if not (is_number(lookahead) and 0 <= lookahead < math.inf):
         raise ValueError(f"cost term 'lateral_position': drift_lookahead must be a number >= 0 [s], got {lookahead!r}")
 
 
@@ -152,12 +148,12 @@ def lateral_position(rollout: Rollout, ctx: CostContext, y_des=None, saturation=
 def _check_heading(params: dict) -> None:
     _check_saturation("heading", params)
     lookahead, deadband, max_angle = params["lookahead"], params["deadband"], params["max_angle"]
-    if lookahead is not None and not (_is_number(lookahead) and 0 < lookahead < math.inf):
+    if lookahead is not None and not (is_number(lookahead) and 0 < lookahead < math.inf):
         raise ValueError(f"cost term 'heading': lookahead must be a finite number > 0 [m] (or None: off), "
                          f"got {lookahead!r}")
-    if not (_is_number(deadband) and 0 <= deadband < math.inf):
+    if not (is_number(deadband) and 0 <= deadband < math.inf):
         raise ValueError(f"cost term 'heading': deadband must be a finite number >= 0 [m], got {deadband!r}")
-    if not (_is_number(max_angle) and 0 < max_angle <= math.pi / 2):
+    if not (is_number(max_angle) and 0 < max_angle <= math.pi / 2):
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
 
 

@@ -12,7 +12,7 @@ import torch
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
-from rgb_warp.options import nonnegative, option, positive
+from rgb_warp.options import is_number, nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
 from rgb_warp.rollout_prior import (
     COMMAND_CHANNELS,
@@ -86,9 +86,7 @@ class MPPIConfig:
         sigmas = [self.sigma] if isinstance(self.sigma, (int, float)) else list(self.sigma)
         if not sigmas or not all(math.isfinite(s) and s > 0 for s in sigmas):
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
-        leg_sigma = self.leg_sigma
-        if leg_sigma is not None and (isinstance(leg_sigma, bool) or not isinstance(leg_sigma, (int, float))
-                                      or not (math.isfinite(leg_sigma) and leg_sigma > 0)):
+        if self.leg_sigma is not None and not (is_number(self.leg_sigma) and 0 < self.leg_sigma < math.inf):
             raise ValueError(f"leg_sigma must be a finite number > 0 (or None: sigma), got {self.leg_sigma!r}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")

@@ -73,6 +73,11 @@ def from_args(cls, namespace: argparse.Namespace, prefix: str = ""):
     return cls(**values)
 
 
+def is_number(value) -> bool:
+    """An int or a float, not a bool (a bool is an int to Python: True would pass as 1 m, 1 rad or 1 s)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def positive(kind):
     """argparse type: a number > 0."""
     def parse(text):
