@@ -102,10 +102,12 @@ TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: FastSAC's walk errors (0.02
 
 def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
     """The pseudo-Huber 2 s^2 (sqrt(1 + c / s^2) - 1) of a squared error c with scale s: c for errors well under s,
-    2 s |error| far beyond; ``scale`` None: c itself."""
+    2 s |error| far beyond; ``scale`` None: c itself. Computed as 2 c / (sqrt(1 + c / s^2) + 1), the same value
+    without the cancellation of sqrt(1 + x) - 1, which in float32 rounds errors under ~0.1 mm (s 0.1 m) to steps
+    of their size and so hides the cost differences between samples near the reference."""
     if scale is None:
         return squared_error
-    return 2 * scale ** 2 * (torch.sqrt(1 + squared_error / scale ** 2) - 1)
+    return 2 * squared_error / (torch.sqrt(1 + squared_error / scale ** 2) + 1)
 
 
 def _check_saturation(term: str, params: dict) -> None:

@@ -46,6 +46,14 @@ def test_straight_walk_terms_by_hand():
     assert S[1].item() == pytest.approx(25 * 3 * _huber(0.1) + 25 * 3 * _huber(0.3), rel=1e-5)
 
 
+def test_saturated_errors_keep_their_precision_in_float32():
+    """Near the reference the float32 cost keeps the float64 value's precision: errors of 0.01-0.1 mm still order
+    the samples (the form sqrt(1 + x) - 1 rounded them to 0 or to steps of their size)."""
+    error = torch.tensor([1e-5, 3e-5, 1e-4, 1e-3, 0.05, 0.3, 5.0], dtype=torch.float64)
+    exact = saturated(error**2, 0.1)
+    torch.testing.assert_close(saturated(error.float() ** 2, 0.1).double(), exact, rtol=1e-6, atol=0.0)
+
+
 def test_task_errors_saturate_beyond_their_scale():
     """Quadratic well within the scale, linear (2 s |e|) far beyond it, monotone; None: the plain square. The
     lateral and heading terms saturate at TASK_SATURATION by default; a bad scale is refused when built."""
