@@ -50,7 +50,7 @@ def test_saturated_errors_keep_their_precision_in_float32():
     """Near the reference the float32 cost keeps the float64 value's precision: errors of 0.01-0.1 mm still order
     the samples (the form sqrt(1 + x) - 1 rounded them to 0 or to steps of their size)."""
     error = torch.tensor([1e-5, 3e-5, 1e-4, 1e-3, 0.05, 0.3, 5.0], dtype=torch.float64)
-    exact = saturated(error**2, 0.1)
+    exact = 2 * 0.1**2 * (torch.sqrt(1 + error**2 / 0.1**2) - 1)  # the textbook form, float64: exact enough here
     torch.testing.assert_close(saturated(error.float() ** 2, 0.1).double(), exact, rtol=1e-6, atol=0.0)
 
 
