@@ -83,8 +83,8 @@ class MPPIConfig:
             raise ValueError(f"num_knots (H) must be >= 1, got {self.num_knots}")
         if self.interpolation not in spline.KINDS:
             raise ValueError(f"interpolation must be one of {spline.KINDS}, got {self.interpolation!r}")
-        sigmas = [self.sigma] if isinstance(self.sigma, (int, float)) else list(self.sigma)
-        if not sigmas or not all(math.isfinite(s) and s > 0 for s in sigmas):
+        sigmas = list(np.atleast_1d(np.asarray(self.sigma, dtype=object)))  # object: a bool stays a bool
+        if not sigmas or not all(is_number(s) and math.isfinite(s) and s > 0 for s in sigmas):  # True is no 1 rad
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
         if self.leg_sigma is not None and not (is_number(self.leg_sigma) and 0 < self.leg_sigma < math.inf):
             raise ValueError(f"leg_sigma must be a finite number > 0 (or None: sigma), got {self.leg_sigma!r}")
@@ -274,7 +274,7 @@ class KnotMPPI:
         if tuple(joint_range.shape) != (J, 2):
             raise ValueError(f"joint_range has shape {tuple(joint_range.shape)}, expected ({J}, 2)")
         sampled = torch.tensor(config.joint_indices(joint_names), dtype=torch.long)
-        if not isinstance(config.sigma, (int, float)) and len(config.sigma) != len(sampled):
+        if np.ndim(config.sigma) != 0 and len(config.sigma) != len(sampled):
             raise ValueError(f"sigma has {len(config.sigma)} values for {len(sampled)} sampled joints")
         # knot channels: the joints' targets; prior in the loop also offsets on the policy's command (vx, vy, wz)
         self.num_joints = J

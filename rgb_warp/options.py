@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable
 from typing import Any
 
@@ -74,8 +75,9 @@ def from_args(cls, namespace: argparse.Namespace, prefix: str = ""):
 
 
 def is_number(value) -> bool:
-    """An int or a float, not a bool (a bool is an int to Python: True would pass as 1 m, 1 rad or 1 s)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A real number (Python's or NumPy's), not a bool (a bool is an int to Python: True would pass as 1 m, 1 rad or
+    1 s)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def positive(kind):

@@ -33,6 +33,8 @@ def test_diverged_samples_get_no_weight():
         ({"num_samples": 0}, "num_samples"),
         ({"sigma": 0.0}, "sigma"),
         ({"sigma": [0.1, -0.2]}, "sigma"),
+        ({"sigma": True}, "sigma"),
+        ({"sigma": (0.2, True)}, "sigma"),
         ({"temperature": 0.0}, "temperature"),
         ({"horizon": 0.0}, "horizon"),
         ({"num_knots": 0}, "num_knots"),
