@@ -44,6 +44,7 @@ TABLE_ROWS = [
     ("mean_vx", "mean vx [m/s]", "{:.3f}"),
     ("heading_drift_deg", "heading drift [deg]", "{:+.2f}"),
     ("mean_height", "mean pelvis height [m]", "{:.3f}"),
+    ("target_step_rms", "joint target step RMS / 20 ms [rad]", "{:.4f}"),
     ("height_rmse", "height RMSE [m]", "{:.4f}"),
     ("height_max_err", "height max error [m]", "{:.4f}"),
     ("plans", "plans", "{}"),

@@ -6,6 +6,7 @@ import numpy as np
 from rgb_warp.controllers import AsyncRGB, RGBController
 from rgb_warp.geometry import yaw_of
 from rgb_warp.loop import Trajectory
+from rgb_warp.prior import POLICY_DT
 from rgb_warp.tasks import Task, reference_at
 
 
@@ -80,12 +81,20 @@ def episode_metrics(traj: Trajectory, task: Task) -> dict:
         "heading_drift_deg": float(np.degrees(yaw[-1] - yaw[0])),
         "heading_rmse_deg": float(np.degrees(_rmse(yaw - refs["yaw"]))),
         "mean_height": float(np.mean(traj.base_pos[:, 2])),
+        "target_step_rms": target_step_rms(traj.q_des, dt),
     }
     if "z" in refs:
         err = traj.base_pos[:, 2] - refs["z"]
         m["height_rmse"] = _rmse(err)
         m["height_max_err"] = float(np.max(np.abs(err)))
     return m
+
+
+def target_step_rms(q_des: np.ndarray, dt: float) -> float:
+    """[rad] RMS over joints and policy periods (20 ms) of how far the executed joint targets [S, J] moved in one
+    period: how smooth the commands a robot's joints get are."""
+    stride = max(1, int(round(POLICY_DT / dt)))
+    return _rmse(np.diff(np.asarray(q_des)[::stride], axis=0))
 
 
 def episode_record(traj: Trajectory, task: Task, agent, **labels) -> dict:

@@ -117,6 +117,17 @@ def test_lateral_error_splits_into_sway_and_drift():
     assert math.isnan(lateral_split(sway[:400], 500)["lateral_sway_rmse"])
 
 
+def test_target_step_rms_measures_the_targets_change_per_policy_period():
+    from rgb_warp.metrics import target_step_rms
+
+    steps = np.arange(1000)[:, None]
+    assert target_step_rms(np.zeros((1000, 29)), 0.002) == 0.0
+    ramp = 0.001 * steps * np.ones((1, 29))  # 1 mrad per 2 ms step: 10 mrad per 20 ms period
+    assert target_step_rms(ramp, 0.002) == pytest.approx(0.01)
+    jitter = 0.05 * (-1.0) ** (steps // 10) * np.ones((1, 29))  # +-0.05 rad, switching every 20 ms
+    assert target_step_rms(jitter, 0.002) == pytest.approx(0.1)
+
+
 def test_fewer_survivals_get_a_fisher_exact_p_value():
     assert fewer_survive_p(0, 5, 5) == pytest.approx(1 / 252)  # one way in C(10, 5) to deal 5 survivors
     assert fewer_survive_p(2, 4, 5) == pytest.approx(55 / 210)

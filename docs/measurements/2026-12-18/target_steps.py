@@ -1,0 +1,24 @@
+"""How much the executed joint targets change per policy period (20 ms), RL and RGB, on the undisturbed 6 s walk
+(seed 0, CPU, batched engine), from 1 s on: RMS over time and joints, legs and the upper body apart, and the
+largest step. Usage: python target_steps.py <policy>"""
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.factory import load_setup
+from rgb_warp.tasks import get_task
+
+policy = sys.argv[1] if len(sys.argv) > 1 else "ppo"
+setup = load_setup(policy=policy)
+task = replace(get_task("straight_walk"), duration=6.0)
+names = setup.info.joint_names
+legs = np.array(["hip" in n or "knee" in n or "ankle" in n for n in names])
+for kind in ("rl", "rgb"):
+    tr = run_batch(setup, [Episode(task, 0)], kind=kind)[0].trajectory
+    q = tr.q_des[int(1.0 / 0.002)::10]  # every 20 ms
+    step = np.diff(q, axis=0)
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))
+    print(f"{policy} {kind}: 20 ms target step RMS legs {rms(step[:, legs]):.4f} rad, upper body "
+          f"{rms(step[:, ~legs]):.4f} rad, largest {np.abs(step).max():.3f} rad")
