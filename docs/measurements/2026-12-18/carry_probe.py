@@ -1,0 +1,40 @@
+"""Probe (not product code): carry each plan's correction over to the prior's next target instead of sampling
+around the new target afresh (the batched runner resets the plans' mean to the prior at every policy step).
+CARRY=<k>: the new mean is the new prior target plus k x the last plan's correction (0: the defaults).
+Prints lateral RMSE and target_step_rms per seed. Usage: CARRY=1 python carry_probe.py <policy> <seeds>"""
+import dataclasses
+import os
+import sys
+
+import numpy as np
+
+from rgb_warp.batched import runner
+from rgb_warp.factory import load_setup
+from rgb_warp.metrics import episode_metrics
+from rgb_warp.tasks import get_task
+
+CARRY = float(os.environ.get("CARRY", "0"))
+original_plan = runner._Loop._plan
+
+
+def carried_plan(self, t, q_rl, generation, command, latest):
+    if CARRY and latest is not None and latest.generation != generation:
+        # the spline is linear in its knots and reproduces a constant: shifting the knots shifts the mean
+        knots = CARRY * (latest.knots - latest.prior_target[:, None]) + q_rl[:, None]
+        latest = dataclasses.replace(latest, knots=knots, generation=generation)
+    return original_plan(self, t, q_rl, generation, command, latest)
+
+
+runner._Loop._plan = carried_plan
+policy, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
+task = get_task("straight_walk")
+results = runner.run_batch(load_setup(policy=policy), [runner.Episode(task, s) for s in seeds], kind="rgb")
+lateral, steps = [], []
+for seed, r in zip(seeds, results):
+    m = episode_metrics(r.trajectory, task)
+    lateral.append(m["lateral_rmse"])
+    steps.append(m["target_step_rms"])
+    print(f"{policy} CARRY={CARRY:g} seed {seed}: lateral {m['lateral_rmse']:.4f} heading {m['heading_rmse_deg']:.3f} "
+          f"deg target_step_rms {m['target_step_rms']:.4f} fell {m['fell']}")
+print(f"{policy} CARRY={CARRY:g}: lateral {np.mean(lateral):.4f} ± {np.std(lateral):.4f}, target_step_rms "
+      f"{np.mean(steps):.4f}")
