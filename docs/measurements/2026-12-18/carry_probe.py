@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from rgb_warp.batched import runner
+from rgb_warp.config import PlannerModelConfig
 from rgb_warp.factory import load_setup
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.tasks import get_task
@@ -28,7 +29,8 @@ def carried_plan(self, t, q_rl, generation, command, latest):
 runner._Loop._plan = carried_plan
 policy, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
 task = get_task("straight_walk")
-results = runner.run_batch(load_setup(policy=policy), [runner.Episode(task, s) for s in seeds], kind="rgb")
+setup = load_setup(policy=policy, planner=PlannerModelConfig().options())  # the defaults' planner model
+results = runner.run_batch(setup, [runner.Episode(task, s) for s in seeds], kind="rgb")
 lateral, steps = [], []
 for seed, r in zip(seeds, results):
     m = episode_metrics(r.trajectory, task)

@@ -7,13 +7,14 @@ from dataclasses import replace
 import numpy as np
 
 from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.config import PlannerModelConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup
 from rgb_warp.geometry import yaw_of
 from rgb_warp.tasks import get_task
 
 seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
-setup = load_setup(policy="ppo")
+setup = load_setup(policy="ppo", planner=PlannerModelConfig().options())
 task = replace(get_task("straight_walk"), duration=3.2)
 task = task.with_(pushes=(Push.impulse(2.0, 30.0, "left"),))
 names = setup.info.joint_names

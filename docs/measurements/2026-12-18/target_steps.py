@@ -7,11 +7,12 @@ from dataclasses import replace
 import numpy as np
 
 from rgb_warp.batched.runner import Episode, run_batch
+from rgb_warp.config import PlannerModelConfig
 from rgb_warp.factory import load_setup
 from rgb_warp.tasks import get_task
 
 policy = sys.argv[1] if len(sys.argv) > 1 else "ppo"
-setup = load_setup(policy=policy)
+setup = load_setup(policy=policy, planner=PlannerModelConfig().options())
 task = replace(get_task("straight_walk"), duration=6.0)
 names = setup.info.joint_names
 legs = np.array(["hip" in n or "knee" in n or "ankle" in n for n in names])
