@@ -45,6 +45,8 @@ def planner_options(kind: str = "full", timestep: float | None = None, **overrid
 
 def load_setup(policy: str = "fastsac", assets: Assets | None = None, device: str = "cpu",
                planner: PlannerModelOptions | None = None) -> Setup:
+    """The world, the policy and the planner's model. ``planner`` None plans on the world's full physics; the command
+    line and the suite plan on ``rgb_warp.config.PlannerModelConfig().options()`` (the 'fast' model) instead."""
     assets = assets or ensure_assets()
     pol = Policy(policy_path(policy, assets), device=device)
     world = build_model(pol.meta.kp, pol.meta.kd, assets=assets)
