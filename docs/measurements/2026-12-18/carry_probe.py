@@ -1,7 +1,8 @@
 """Probe (not product code): carry each plan's correction over to the prior's next target instead of sampling
 around the new target afresh (the batched runner resets the plans' mean to the prior at every policy step).
 CARRY=<k>: the new mean is the new prior target plus k x the last plan's correction (0: the defaults).
-Prints lateral RMSE and target_step_rms per seed. Usage: CARRY=1 python carry_probe.py <policy> <seeds>"""
+Prints the tracking metrics and target_step_rms per seed.
+Usage: [TASK=squat] CARRY=1 python carry_probe.py <policy> <seeds>"""
 import dataclasses
 import os
 import sys
@@ -28,7 +29,7 @@ def carried_plan(self, t, q_rl, generation, command, latest):
 
 runner._Loop._plan = carried_plan
 policy, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
-task = get_task("straight_walk")
+task = get_task(os.environ.get("TASK", "straight_walk"))
 setup = load_setup(policy=policy, planner=PlannerModelConfig().options())  # the defaults' planner model
 results = runner.run_batch(setup, [runner.Episode(task, s) for s in seeds], kind="rgb")
 lateral, steps = [], []
@@ -36,7 +37,8 @@ for seed, r in zip(seeds, results):
     m = episode_metrics(r.trajectory, task)
     lateral.append(m["lateral_rmse"])
     steps.append(m["target_step_rms"])
-    print(f"{policy} CARRY={CARRY:g} seed {seed}: lateral {m['lateral_rmse']:.4f} heading {m['heading_rmse_deg']:.3f} "
-          f"deg target_step_rms {m['target_step_rms']:.4f} fell {m['fell']}")
-print(f"{policy} CARRY={CARRY:g}: lateral {np.mean(lateral):.4f} ± {np.std(lateral):.4f}, target_step_rms "
+    print(f"{policy} {task.name} CARRY={CARRY:g} seed {seed}: lateral {m['lateral_rmse']:.4f} heading "
+          f"{m['heading_rmse_deg']:.3f} deg vx RMSE {m['vx_rmse']:.3f} mean vx {m['mean_vx']:.3f} height RMSE "
+          f"{m.get('height_rmse', float('nan')):.4f} target_step_rms {m['target_step_rms']:.4f} fell {m['fell']}")
+print(f"{policy} {task.name} CARRY={CARRY:g}: lateral {np.mean(lateral):.4f} ± {np.std(lateral):.4f}, target_step_rms "
       f"{np.mean(steps):.4f}")
