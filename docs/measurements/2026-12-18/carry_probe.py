@@ -1,7 +1,7 @@
 """Probe (not product code): carry each plan's correction over to the prior's next target instead of sampling
 around the new target afresh (the batched runner resets the plans' mean to the prior at every policy step).
 CARRY=<k>: the new mean is the new prior target plus k x the last plan's correction (0: the defaults);
-CARRY_JOINTS=legs: only the legs' correction is carried.
+CARRY_JOINTS=legs / upper: only the legs' / the other joints' correction is carried.
 Prints the tracking metrics and target_step_rms per seed.
 Usage: [TASK=squat] CARRY=1 python carry_probe.py <policy> <seeds>"""
 import dataclasses
@@ -18,7 +18,7 @@ from rgb_warp.metrics import episode_metrics
 from rgb_warp.tasks import get_task
 
 CARRY = float(os.environ.get("CARRY", "0"))
-LEGS_ONLY = os.environ.get("CARRY_JOINTS", "all") == "legs"
+JOINTS = os.environ.get("CARRY_JOINTS", "all")
 original_plan = runner._Loop._plan
 
 
@@ -26,8 +26,9 @@ def carried_plan(self, t, q_rl, generation, command, latest):
     if CARRY and latest is not None and latest.generation != generation:
         # the spline is linear in its knots and reproduces a constant: shifting the knots shifts the mean
         share = torch.full((q_rl.shape[1],), CARRY, dtype=q_rl.dtype, device=q_rl.device)
-        if LEGS_ONLY:
-            share = share * self.legs.to(q_rl.device)
+        if JOINTS != "all":
+            legs = self.legs.to(q_rl.device)
+            share = share * (legs if JOINTS == "legs" else 1 - legs)
         knots = share * (latest.knots - latest.prior_target[:, None]) + q_rl[:, None]
         latest = dataclasses.replace(latest, knots=knots, generation=generation)
     return original_plan(self, t, q_rl, generation, command, latest)
@@ -41,7 +42,7 @@ runner._Loop.legs = torch.tensor([("hip" in n or "knee" in n or "ankle" in n) fo
                                  dtype=torch.float32)
 results = runner.run_batch(setup, [runner.Episode(task, s) for s in seeds], kind="rgb")
 lateral, steps = [], []
-label = f"CARRY={CARRY:g}" + (" legs" if LEGS_ONLY else "")
+label = f"CARRY={CARRY:g}" + ("" if JOINTS == "all" else f" {JOINTS}")
 for seed, r in zip(seeds, results):
     m = episode_metrics(r.trajectory, task)
     lateral.append(m["lateral_rmse"])
