@@ -9,6 +9,7 @@ import numpy as np
 from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import PlannerModelConfig
 from rgb_warp.factory import load_setup
+from rgb_warp.metrics import target_step_rms
 from rgb_warp.tasks import get_task
 
 policy = sys.argv[1] if len(sys.argv) > 1 else "ppo"
@@ -18,8 +19,7 @@ names = setup.info.joint_names
 legs = np.array(["hip" in n or "knee" in n or "ankle" in n for n in names])
 for kind in ("rl", "rgb"):
     tr = run_batch(setup, [Episode(task, 0)], kind=kind)[0].trajectory
-    q = tr.q_des[int(1.0 / 0.002)::10]  # every 20 ms
-    step = np.diff(q, axis=0)
-    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))
-    print(f"{policy} {kind}: 20 ms target step RMS legs {rms(step[:, legs]):.4f} rad, upper body "
-          f"{rms(step[:, ~legs]):.4f} rad, largest {np.abs(step).max():.3f} rad")
+    q = tr.q_des[int(1.0 / 0.002):]  # from 1 s on; target_step_rms takes every 20 ms
+    largest = np.abs(np.diff(q[::10], axis=0)).max()
+    print(f"{policy} {kind}: 20 ms target step RMS legs {target_step_rms(q[:, legs], 0.002):.4f} rad, upper body "
+          f"{target_step_rms(q[:, ~legs], 0.002):.4f} rad, largest {largest:.3f} rad")
