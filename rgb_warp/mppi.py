@@ -12,7 +12,7 @@ import torch
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
-from rgb_warp.options import is_number, nonnegative, option, positive
+from rgb_warp.options import fraction, is_number, nonnegative, option, positive
 from rgb_warp.prior import POLICY_DT
 from rgb_warp.rollout_prior import (
     COMMAND_CHANNELS,
@@ -26,6 +26,7 @@ from rgb_warp.sampling import NOISE_KINDS, GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
 TEMPERATURE_MODES = ("absolute", "spread")
+CARRY_JOINTS = ("all", "legs", "upper")
 
 
 def _is_leg(joint_name: str) -> bool:
@@ -72,6 +73,15 @@ class MPPIConfig:
     # prior in the loop: the knots also carry offsets on the command (vx, vy, wz) the policy is given
     command_sigma: float = option(0.0, parse=nonnegative,
                                   help="prior in the loop: std of command-offset knots (vx, vy [m/s], wz [rad/s])")
+    # beyond the paper: when the prior steps on (every 20 ms) the next plan's mean is the new prior target plus this
+    # share of the last plan's correction, instead of the new target alone (0: the paper's reset). The corrections
+    # then stop restarting from zero every policy period (smoother targets); the legs' carried correction was
+    # measured to turn and slow PPO's walk, hence 'upper'
+    carry: float = option(0.0, parse=fraction,
+                          help="at each new prior target, the share of the last plan's correction the next plan's "
+                               "mean keeps (0: the mean restarts at the prior's target)")
+    carry_joints: str = option("upper", choices=CARRY_JOINTS,
+                               help="the joints whose correction --carry keeps: all, legs, or upper (all but the legs)")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
@@ -108,6 +118,13 @@ class MPPIConfig:
                              "prior_in_loop")
         if not 0.0 <= self.ess_target < 1.0:
             raise ValueError(f"ess_target must be a fraction of N in [0, 1), got {self.ess_target}")
+        if not (is_number(self.carry) and 0.0 <= self.carry <= 1.0):
+            raise ValueError(f"carry must be a share in [0, 1], got {self.carry!r}")
+        if self.carry_joints not in CARRY_JOINTS:
+            raise ValueError(f"carry_joints must be one of {CARRY_JOINTS}, got {self.carry_joints!r}")
+        if self.carry > 0 and self.prior_in_loop:
+            raise ValueError("carry keeps a correction across the prior's steps; prior in the loop the knots are "
+                             "residuals on a new prior target every plan (measured: carried residuals random-walk)")
 
     def horizon_steps(self, dt: float) -> int:
         steps = int(round(self.horizon / dt))
@@ -285,6 +302,11 @@ class KnotMPPI:
             legs = [i for i in sampled.tolist() if _is_leg(joint_names[i])]
             sigma[legs] = config.leg_sigma
         sigma[J:] = config.command_sigma
+        carried = [i for i, n in enumerate(joint_names)
+                   if config.carry_joints == "all" or _is_leg(n) == (config.carry_joints == "legs")]
+        share = torch.zeros(D)  # per knot channel: config.carry or 0; on the host for the host's plans, and here
+        share[carried] = config.carry
+        self._carry_share = {"cpu": share, torch.device(self.device).type: share.to(self.device)}
         self.generators = [torch.Generator(device=self.device).manual_seed(seed) for seed in seeds]
         self.generator = self.generators[0]
         if sampler is None:
@@ -328,6 +350,11 @@ class KnotMPPI:
         self._capture_wanted = capture_plan
         self._host_buffer = self._copied = None
         self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
+
+    def carried_mean(self, prior_knots: torch.Tensor, correction: torch.Tensor) -> torch.Tensor:
+        """The mean of a plan for a new prior target: its knots [..., H, D] plus MPPIConfig.carry of the last plan's
+        correction (its refined knots shifted to this plan's knot times, minus the prior target they refined)."""
+        return prior_knots + self._carry_share[prior_knots.device.type] * correction
 
     def reset(self, start_qpos) -> None:
         """A new episode (or batch of them): its start state (CostContext.start_qpos; [nq], or [E, nq]) and

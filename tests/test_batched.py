@@ -21,6 +21,7 @@ from rgb_warp.schedules import PerEpisode, PiecewiseLinear
 from rgb_warp.tasks import get_task, lane_change, turn
 
 CONFIG = MPPIConfig(num_samples=8)
+WALK = get_task("straight_walk")
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +61,18 @@ def test_a_batch_equals_its_episodes_run_one_by_one(fast_setup):
         _assert_same(s, b.trajectory)
     assert batch[0].planner.plans == 224 and batch[1].planner.plans < batch[0].planner.plans
     assert np.isfinite(batch[2].planner.ess).all() and batch[2].batch_size == 3
+
+
+def test_a_batch_carrying_the_correction_equals_the_sync_controller(fast_setup):
+    """MPPIConfig.carry, every joint's share: the batched runner keeps the same share as the sync controller."""
+    config = replace(CONFIG, carry=0.5, carry_joints="all")
+    episode = Episode(replace(WALK, duration=0.3), 6)
+    batch = run_batch(fast_setup, [episode], "rgb", config, "mujoco")[0].trajectory
+    _assert_same(_one_by_one(fast_setup, [episode], "rgb", config)[0], batch)
+    plain = run_batch(fast_setup, [episode], "rgb", CONFIG, "mujoco")[0].trajectory
+    assert np.abs(plain.q_des - batch.q_des).max() > 1e-3  # the carried share changed the targets
+    with pytest.raises(ValueError, match="needs warm_start"):
+        run_batch(fast_setup, [episode], "rgb", config, "mujoco", warm_start=False)
 
 
 def test_a_pure_rl_batch_follows_each_command_schedule(fast_setup):

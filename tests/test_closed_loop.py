@@ -137,6 +137,26 @@ def test_warm_start_only_from_a_plan_of_the_same_prior_target(setup):
     assert torch.equal(ctrl.mean_knots(data.time, prior, generation + 1), prior)
 
 
+def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(setup):
+    """MPPIConfig.carry: the mean for the prior's next target is that target plus the share of the last plan's
+    correction, on the upper body only (carry_joints 'upper'); the legs restart at the prior's target."""
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4, carry=0.5), backend="mujoco")
+    data = perturbed_start(setup.world, 0, 0.0)
+    ctrl.reset(data)
+    ctrl.act(data)
+    previous = ctrl.warm_start_source()
+    prior = torch.zeros(2, setup.world.nu)
+    correction = previous.shifted_knots(data.time) - torch.as_tensor(previous.prior_target, dtype=torch.float32)
+    legs = torch.tensor([any(w in n for w in ("hip", "knee", "ankle")) for n in setup.info.joint_names])
+    assert correction[:, ~legs].abs().max() > 1e-4  # the plan corrected the upper body: there is a share to keep
+    mean = ctrl.mean_knots(data.time, prior, ctrl.prior.generation + 1)
+    torch.testing.assert_close(mean[:, ~legs], 0.5 * correction[:, ~legs])
+    assert torch.equal(mean[:, legs], prior[:, legs])
+    with pytest.raises(ValueError, match="needs warm_start"):
+        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4, carry=0.5), backend="mujoco",
+                        loop=LoopConfig(mode="sync", warm_start=False))
+
+
 def test_async_metrics_say_where_the_planner_cycle_goes(setup):
     ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco", loop=ASYNC)
     traj = run_episode(setup.world, ctrl, 0.3, seed=0, realtime=True)

@@ -44,6 +44,11 @@ def test_diverged_samples_get_no_weight():
         ({"leg_sigma": 0.0}, "leg_sigma"),
         ({"leg_sigma": math.nan}, "leg_sigma"),
         ({"leg_sigma": True}, "leg_sigma"),
+        ({"carry": -0.1}, "carry must be a share"),
+        ({"carry": 1.5}, "carry must be a share"),
+        ({"carry": math.nan}, "carry must be a share"),
+        ({"carry_joints": "arms"}, "carry_joints"),
+        ({"carry": 0.5, "prior_in_loop": True, "horizon": 0.1}, "carry keeps a correction"),
     ],
 )
 def test_invalid_config_rejected(kwargs, match):

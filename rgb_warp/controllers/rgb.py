@@ -66,6 +66,8 @@ class RGBController:
         self.planners = list(planners)
         self.active = active
         self.warm_start = warm_start
+        if planners[0].config.carry > 0 and not warm_start:
+            raise ValueError("carry keeps a plan's correction for the next plan's mean: it needs warm_start")
         self.physics_dt = prior.physics_dt
         self.horizon = planners[0].config.horizon
         if planners[0].rollout_prior is not None and abs(prior.decimation * prior.physics_dt - POLICY_DT) > 1e-9:
@@ -122,12 +124,19 @@ class RGBController:
 
     def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int) -> torch.Tensor:
         """The next plan's mean: the previous plan shifted to start at t if it refined the same prior target
-        (a warm start), else the prior's knots. Prior in the loop every plan has a new prior target, so the
-        residual starts at zero each time (measured: residuals carried over random-walk, and the G1 falls)."""
+        (a warm start), else the prior's knots plus MPPIConfig.carry of the previous plan's correction (none by
+        default). Prior in the loop every plan has a new prior target, so the residual starts at zero each time
+        (measured: residuals carried over random-walk, and the G1 falls)."""
         previous = self.warm_start_source()
-        if previous is None or not self.warm_start or previous.prior_step != generation:
+        if previous is None or not self.warm_start:
             return prior_knots
-        return previous.shifted_knots(t)
+        if previous.prior_step == generation:
+            return previous.shifted_knots(t)
+        if self.planner.config.carry > 0:
+            shifted = previous.shifted_knots(t)
+            return self.planner.carried_mean(prior_knots, shifted - torch.as_tensor(previous.prior_target,
+                                                                                     dtype=shifted.dtype))
+        return prior_knots
 
     def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
