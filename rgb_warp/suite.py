@@ -273,6 +273,9 @@ def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
             row[f"{kind}_survived"], row["episodes"] = len(alive), len(episodes)
             values = [e[cell["metric"]] for e in alive] if cell["metric"] else []
             row[f"{kind}_tracking"] = float(np.mean(values)) if values else math.nan
+            # how much the executed targets move per 20 ms (metrics.target_step_rms; nan in older runs' records)
+            steps = [e.get("target_step_rms", math.nan) for e in alive]
+            row[f"{kind}_target_step"] = float(np.mean(steps)) if steps else math.nan
         survives = row["rgb_survived"] >= row["rl_survived"]
         row["survival_p"] = fewer_survive_p(row["rgb_survived"], row["rl_survived"], row["episodes"])
         tracks = row["metric"] is None or not (row["rgb_tracking"] >= row["rl_tracking"])  # nan (none alive): moot
@@ -295,14 +298,14 @@ def survival_summary(rows: list[dict]) -> str:
 
 
 def markdown_table(rows: list[dict]) -> str:
-    lines = ["| prior | task | push | survived RL | survived RGB | p (fewer) | metric | RL | RGB | holds |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| prior | task | push | survived RL | survived RGB | p (fewer) | metric | RL | RGB | holds "
+             "| target step RL | target step RGB |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         n = r["episodes"]
         p = f"{r['survival_p']:.2g}" if r["rgb_survived"] < r["rl_survived"] else ""
         lines.append(f"| {r['prior']} | {r['task']} | {r['push']} | {r['rl_survived']}/{n} | {r['rgb_survived']}/{n}"
                      f" | {p} | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | {r['rgb_tracking']:.4g} | "
-                     f"{'yes' if r['holds'] else '**no**'} |")
+                     f"{'yes' if r['holds'] else '**no**'} | {r['rl_target_step']:.3f} | {r['rgb_target_step']:.3f} |")
     return "\n".join(lines)
 
 

@@ -10,7 +10,7 @@ from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.schedules import CommandSchedule, PiecewiseLinear
-from rgb_warp.suite import fewer_survive_p, run_suite, smoke, survival_summary, verdicts
+from rgb_warp.suite import fewer_survive_p, markdown_table, run_suite, smoke, survival_summary, verdicts
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
 
@@ -83,6 +83,9 @@ def test_rgb_with_pushes_and_suite_smallest_case(setup):
     assert len(runs) == 2 and {r["controller"] for r in runs} == {"rl", "rgb"}
     rows = verdicts(smoke(), runs)
     assert len(rows) == 1 and rows[0]["episodes"] == 1 and "holds" in rows[0]
+    assert 0 < rows[0]["rl_target_step"] < rows[0]["rgb_target_step"]  # RGB's corrections move the targets more
+    assert markdown_table(rows).splitlines()[2].endswith(
+        f"| {rows[0]['rl_target_step']:.3f} | {rows[0]['rgb_target_step']:.3f} |")
     assert runs[1]["plans"] > 100 and runs[1]["push"].startswith("left 10 N s")
     batched = run_suite(smoke(), MPPIConfig(num_samples=8), engine="batched")  # the same episodes, batched
     assert [(r["controller"], r["lateral_rmse"], r["plans"] if "plans" in r else None) for r in batched] == \
