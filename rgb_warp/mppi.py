@@ -180,6 +180,10 @@ class MPPIUpdate:
         return importance_weights(costs, self.temperature, self.mode)
 
     def step(self, weights: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
+        if weights.dim() > 1 and weights.shape[0] > 1 and weights.device.type == "cpu":
+            # episode by episode on the CPU: a batched product can round each episode differently (~1e-9) from
+            # the one-episode call (AVX2 BLAS), which the walk amplifies: a batch would not equal its episodes
+            return torch.cat([self.step(w, e) for w, e in zip(weights.split(1), eps.split(1))])
         return torch.einsum("...n,...nhj->...hj", weights, eps)
 
 
