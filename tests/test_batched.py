@@ -63,16 +63,17 @@ def test_a_batch_equals_its_episodes_run_one_by_one(fast_setup):
     assert np.isfinite(batch[2].planner.ess).all() and batch[2].batch_size == 3
 
 
-def test_a_batch_carrying_the_correction_equals_the_sync_controller(fast_setup):
+def test_a_batch_carrying_the_correction_equals_its_episodes(fast_setup):
     """MPPIConfig.carry, every joint's share: the batched runner keeps the same share as the sync controller."""
     config = replace(CONFIG, carry=0.5, carry_joints="all")
-    episode = Episode(replace(WALK, duration=0.3), 6)
-    batch = run_batch(fast_setup, [episode], "rgb", config, "mujoco")[0].trajectory
-    _assert_same(_one_by_one(fast_setup, [episode], "rgb", config)[0], batch)
-    plain = run_batch(fast_setup, [episode], "rgb", CONFIG, "mujoco")[0].trajectory
-    assert np.abs(plain.q_des - batch.q_des).max() > 1e-3  # the carried share changed the targets
+    episodes = [Episode(replace(WALK, duration=0.3), 6), Episode(replace(WALK, duration=0.3), 7)]
+    batch = run_batch(fast_setup, episodes, "rgb", config, "mujoco")
+    for single, batched in zip(_one_by_one(fast_setup, episodes, "rgb", config), batch):
+        _assert_same(single, batched.trajectory)
+    plain = run_batch(fast_setup, episodes[:1], "rgb", CONFIG, "mujoco")[0].trajectory
+    assert np.abs(plain.q_des - batch[0].trajectory.q_des).max() > 1e-3  # the carried share changed the targets
     with pytest.raises(ValueError, match="needs warm_start"):
-        run_batch(fast_setup, [episode], "rgb", config, "mujoco", warm_start=False)
+        run_batch(fast_setup, episodes, "rgb", config, "mujoco", warm_start=False)
 
 
 def test_a_pure_rl_batch_follows_each_command_schedule(fast_setup):
