@@ -14,7 +14,7 @@ from rgb_warp.factory import make_controller
 from rgb_warp.geometry import yaw_of
 from rgb_warp.loop import perturbed_start, run_episode
 from rgb_warp.metrics import episode_metrics, planner_metrics
-from rgb_warp.mppi import MPPIConfig
+from rgb_warp.mppi import LEG_JOINT_WORDS, MPPIConfig
 from rgb_warp.tasks import get_task
 
 WALK = get_task("straight_walk")
@@ -147,7 +147,7 @@ def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(
     previous = ctrl.warm_start_source()
     prior = torch.zeros(2, setup.world.nu)
     correction = previous.shifted_knots(data.time) - torch.as_tensor(previous.prior_target, dtype=torch.float32)
-    legs = torch.tensor([any(w in n for w in ("hip", "knee", "ankle")) for n in setup.info.joint_names])
+    legs = torch.tensor([any(w in n for w in LEG_JOINT_WORDS) for n in setup.info.joint_names])
     assert correction[:, ~legs].abs().max() > 1e-4  # the plan corrected the upper body: there is a share to keep
     mean = ctrl.mean_knots(data.time, prior, ctrl.prior.generation + 1)
     torch.testing.assert_close(mean[:, ~legs], 0.5 * correction[:, ~legs])
