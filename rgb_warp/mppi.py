@@ -126,6 +126,11 @@ class MPPIConfig:
             raise ValueError("carry keeps a correction across the prior's steps; prior in the loop the knots are "
                              "residuals on a new prior target every plan (measured: carried residuals random-walk)")
 
+    def check_warm_start(self, warm_start: bool) -> None:
+        """carry starts a plan from the previous one: a loop without warm starts cannot keep it."""
+        if self.carry > 0 and not warm_start:
+            raise ValueError("carry keeps a plan's correction for the next plan's mean: it needs warm_start")
+
     def horizon_steps(self, dt: float) -> int:
         steps = int(round(self.horizon / dt))
         if steps < 1 or self.horizon < dt * (1 - 1e-9):

@@ -136,8 +136,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     if config.prior_in_loop:
         raise ValueError("the batched runner does not run the prior-in-the-loop mode; run those episodes one by "
                          "one (scripts/evaluate.py --engine episodes)")
-    if config.carry > 0 and not warm_start:
-        raise ValueError("carry keeps a plan's correction for the next plan's mean: it needs warm_start")
+    config.check_warm_start(warm_start)
     schedule = ReplanSchedule(replan_rate)  # checks the rate before anything is built
     backend = resolve_backend(backend)
     device = with_index(torch.device(device or ("cuda" if backend == "warp" and torch.cuda.is_available() else "cpu")))
@@ -248,12 +247,11 @@ class _Loop:
         H = self.planner.config.num_knots
         prior_knots = q_rl[:, None].expand(-1, H, -1)
         mean = prior_knots
-        if latest is not None and self.warm_start:
-            if latest.generation == generation:
-                mean = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
-            elif self.planner.config.carry > 0:  # RGBController.mean_knots' rule
-                shifted = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
-                mean = self.planner.carried_mean(prior_knots, shifted - latest.prior_target[:, None])
+        same_target = latest is not None and latest.generation == generation
+        if latest is not None and self.warm_start and (same_target or self.planner.config.carry > 0):
+            shifted = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
+            mean = shifted if same_target else self.planner.carried_mean(prior_knots,
+                                                                          shifted - latest.prior_target[:, None])
         start = time.perf_counter()
         start_event = _record_event(self.device)
         drift = self.gate.average.to(self.device, torch.float32)  # the pelvis' average velocity (gate.update's)

@@ -66,8 +66,7 @@ class RGBController:
         self.planners = list(planners)
         self.active = active
         self.warm_start = warm_start
-        if planners[0].config.carry > 0 and not warm_start:
-            raise ValueError("carry keeps a plan's correction for the next plan's mean: it needs warm_start")
+        planners[0].config.check_warm_start(warm_start)
         self.physics_dt = prior.physics_dt
         self.horizon = planners[0].config.horizon
         if planners[0].rollout_prior is not None and abs(prior.decimation * prior.physics_dt - POLICY_DT) > 1e-9:
@@ -130,13 +129,14 @@ class RGBController:
         previous = self.warm_start_source()
         if previous is None or not self.warm_start:
             return prior_knots
-        if previous.prior_step == generation:
-            return previous.shifted_knots(t)
-        if self.planner.config.carry > 0:
-            shifted = previous.shifted_knots(t)
-            return self.planner.carried_mean(prior_knots, shifted - torch.as_tensor(previous.prior_target,
-                                                                                     dtype=shifted.dtype))
-        return prior_knots
+        same_target = previous.prior_step == generation
+        if not (same_target or self.planner.config.carry > 0):
+            return prior_knots
+        shifted = previous.shifted_knots(t)
+        if same_target:
+            return shifted
+        return self.planner.carried_mean(prior_knots, shifted - torch.as_tensor(previous.prior_target,
+                                                                                 dtype=shifted.dtype))
 
     def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
