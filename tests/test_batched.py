@@ -76,6 +76,19 @@ def test_a_batch_carrying_the_correction_equals_its_episodes(fast_setup):
         run_batch(fast_setup, episodes, "rgb", config, "mujoco", warm_start=False)
 
 
+def test_a_batch_carrying_the_legs_while_standing_equals_its_episodes(fast_setup):
+    """carry_joints 'standing' in a batch: one episode stands (its legs' share kept), one walks (not)."""
+    config = replace(CONFIG, carry=0.5, carry_joints="standing")
+    stand = replace(WALK, duration=0.3, command=(0.0, 0.0, 0.0))
+    episodes = [Episode(stand, 6), Episode(replace(WALK, duration=0.3), 7)]
+    batch = run_batch(fast_setup, episodes, "rgb", config, "mujoco")
+    for single, batched in zip(_one_by_one(fast_setup, episodes, "rgb", config), batch):
+        _assert_same(single, batched.trajectory)
+    upper = run_batch(fast_setup, episodes, "rgb", replace(config, carry_joints="upper"), "mujoco")
+    assert np.abs(upper[0].trajectory.q_des - batch[0].trajectory.q_des).max() > 1e-3  # standing: the legs' share
+    np.testing.assert_array_equal(upper[1].trajectory.q_des, batch[1].trajectory.q_des)  # walking: none
+
+
 def test_a_pure_rl_batch_follows_each_command_schedule(fast_setup):
     episodes = [Episode(replace(turn(0.5, start=0.1, stop=0.3), duration=0.4), 3),
                 Episode(replace(turn(-0.5, start=0.1, stop=0.3), duration=0.4), 4)]

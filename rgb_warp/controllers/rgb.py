@@ -121,7 +121,7 @@ class RGBController:
         """The planners roll the prior out closed loop: they plan from the world's state at the prior's steps."""
         return self.planner.rollout_prior is not None
 
-    def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int) -> torch.Tensor:
+    def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int, command: np.ndarray) -> torch.Tensor:
         """The next plan's mean: the previous plan shifted to start at t if it refined the same prior target
         (a warm start), else the prior's knots plus MPPIConfig.carry of the previous plan's correction (none by
         default). Prior in the loop every plan has a new prior target, so the residual starts at zero each time
@@ -135,8 +135,8 @@ class RGBController:
         shifted = previous.shifted_knots(t)
         if same_target:
             return shifted
-        return self.planner.carried_mean(prior_knots, shifted - torch.as_tensor(previous.prior_target,
-                                                                                 dtype=shifted.dtype))
+        correction = shifted - torch.as_tensor(previous.prior_target, dtype=shifted.dtype)
+        return self.planner.carried_mean(prior_knots, correction, torch.as_tensor(command))
 
     def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
@@ -153,7 +153,7 @@ class RGBController:
                   command: np.ndarray, context=None, drift=(0.0, 0.0)) -> AppliedPlan:
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
-        mean = self.mean_knots(state.time, prior_knots, generation)
+        mean = self.mean_knots(state.time, prior_knots, generation, command)
         plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context,
                             drift=drift)
         self.stats.plan_latencies.append(time.perf_counter() - start)
