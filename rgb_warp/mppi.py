@@ -26,7 +26,8 @@ from rgb_warp.sampling import NOISE_KINDS, GaussianKnotSampler
 
 LEG_JOINT_WORDS = ("hip", "knee", "ankle")
 TEMPERATURE_MODES = ("absolute", "spread")
-CARRY_JOINTS = ("all", "legs", "upper", "standing")
+CARRY_JOINTS = ("all", "legs", "upper")
+CARRY_WHEN = ("always", "standing")
 
 
 def _is_leg(joint_name: str) -> bool:
@@ -81,8 +82,9 @@ class MPPIConfig:
                           help="at each new prior target, the share of the last plan's correction the next plan's "
                                "mean keeps (0: the mean restarts at the prior's target)")
     carry_joints: str = option("upper", choices=CARRY_JOINTS,
-                               help="the joints whose correction --carry keeps: all, legs, upper (all but the legs), "
-                                    "or standing (the upper body always, the legs while the prior's command is zero)")
+                               help="the joints whose correction --carry keeps: all, legs, or upper (all but the legs)")
+    carry_when: str = option("always", choices=CARRY_WHEN,
+                             help="when --carry keeps it: always, or only while the prior's command is zero (standing)")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
@@ -123,6 +125,8 @@ class MPPIConfig:
             raise ValueError(f"carry must be a share in [0, 1], got {self.carry!r}")
         if self.carry_joints not in CARRY_JOINTS:
             raise ValueError(f"carry_joints must be one of {CARRY_JOINTS}, got {self.carry_joints!r}")
+        if self.carry_when not in CARRY_WHEN:
+            raise ValueError(f"carry_when must be one of {CARRY_WHEN}, got {self.carry_when!r}")
         if self.carry > 0 and self.prior_in_loop:
             raise ValueError("carry keeps a correction across the prior's steps; prior in the loop the knots are "
                              "residuals on a new prior target every plan (measured: carried residuals random-walk)")
@@ -312,13 +316,11 @@ class KnotMPPI:
             legs = [i for i in sampled.tolist() if _is_leg(joint_names[i])]
             sigma[legs] = config.leg_sigma
         sigma[J:] = config.command_sigma
-        # per knot channel: config.carry or 0, always and (the legs of 'standing') while the command is zero; on the
-        # host for the host's plans, and here
-        legs = torch.tensor([_is_leg(n) for n in joint_names] + [False] * (D - J))
-        always = {"all": torch.ones(D, dtype=torch.bool), "legs": legs, "upper": ~legs, "standing": ~legs}
-        shares = [config.carry * always[config.carry_joints].float(),
-                  config.carry * (legs & (config.carry_joints == "standing")).float()]
-        self._carry_share = {"cpu": shares, torch.device(self.device).type: [x.to(self.device) for x in shares]}
+        carried = [i for i, n in enumerate(joint_names)
+                   if config.carry_joints == "all" or _is_leg(n) == (config.carry_joints == "legs")]
+        share = torch.zeros(D)  # per knot channel: config.carry or 0; on the host for the host's plans, and here
+        share[carried] = config.carry
+        self._carry_share = {"cpu": share, torch.device(self.device).type: share.to(self.device)}
         self.generators = [torch.Generator(device=self.device).manual_seed(seed) for seed in seeds]
         self.generator = self.generators[0]
         if sampler is None:
@@ -367,11 +369,12 @@ class KnotMPPI:
                      command: torch.Tensor) -> torch.Tensor:
         """The mean of a plan for a new prior target: its knots [..., H, D] plus MPPIConfig.carry of the last plan's
         correction (its refined knots shifted to this plan's knot times, minus the prior target they refined);
-        carry_joints 'standing' adds the legs' share where the prior's command [..., 3] is zero."""
-        always, when_standing = self._carry_share[prior_knots.device.type]
+        carry_when 'standing': only where the prior's command [..., 3] is zero, elsewhere the prior's knots."""
+        carried = prior_knots + self._carry_share[prior_knots.device.type] * correction
+        if self.config.carry_when == "always":
+            return carried
         standing = (torch.as_tensor(command, device=prior_knots.device) == 0).all(dim=-1)
-        share = always + standing[..., None, None].to(always.dtype) * when_standing
-        return prior_knots + share * correction
+        return torch.where(standing[..., None, None], carried, prior_knots)
 
     def reset(self, start_qpos) -> None:
         """A new episode (or batch of them): its start state (CostContext.start_qpos; [nq], or [E, nq]) and

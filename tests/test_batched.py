@@ -76,17 +76,17 @@ def test_a_batch_carrying_the_correction_equals_its_episodes(fast_setup):
         run_batch(fast_setup, episodes, "rgb", config, "mujoco", warm_start=False)
 
 
-def test_a_batch_carrying_the_legs_while_standing_equals_its_episodes(fast_setup):
-    """carry_joints 'standing' in a batch: one episode stands (its legs' share kept), one walks (not)."""
-    config = replace(CONFIG, carry=0.5, carry_joints="standing")
+def test_a_batch_carrying_the_correction_while_standing_equals_its_episodes(fast_setup):
+    """carry_when 'standing' in a batch: one episode stands (the share kept), one walks (none: as without carry)."""
+    config = replace(CONFIG, carry=0.5, carry_joints="all", carry_when="standing")
     stand = replace(WALK, duration=0.3, command=(0.0, 0.0, 0.0))
     episodes = [Episode(stand, 6), Episode(replace(WALK, duration=0.3), 7)]
     batch = run_batch(fast_setup, episodes, "rgb", config, "mujoco")
     for single, batched in zip(_one_by_one(fast_setup, episodes, "rgb", config), batch):
         _assert_same(single, batched.trajectory)
-    upper = run_batch(fast_setup, episodes, "rgb", replace(config, carry_joints="upper"), "mujoco")
-    assert np.abs(upper[0].trajectory.q_des - batch[0].trajectory.q_des).max() > 1e-3  # standing: the legs' share
-    np.testing.assert_array_equal(upper[1].trajectory.q_des, batch[1].trajectory.q_des)  # walking: none
+    plain = run_batch(fast_setup, episodes, "rgb", CONFIG, "mujoco")
+    assert np.abs(plain[0].trajectory.q_des - batch[0].trajectory.q_des).max() > 1e-3  # standing: the share kept
+    np.testing.assert_array_equal(plain[1].trajectory.q_des, batch[1].trajectory.q_des)  # walking: none
 
 
 def test_a_pure_rl_batch_follows_each_command_schedule(fast_setup):

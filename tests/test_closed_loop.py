@@ -158,9 +158,9 @@ def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(
                         loop=LoopConfig(mode="sync", warm_start=False))
 
 
-def test_carry_standing_keeps_the_legs_share_only_while_the_command_is_zero(setup):
-    """carry_joints 'standing': the upper body's share always, the legs' only where the prior's command is zero."""
-    config = MPPIConfig(num_samples=4, carry=0.5, carry_joints="standing")
+def test_carry_when_standing_keeps_the_share_only_while_the_command_is_zero(setup):
+    """carry_when 'standing': every joint's share while the prior's command is zero, none while it walks."""
+    config = MPPIConfig(num_samples=4, carry=0.5, carry_joints="all", carry_when="standing")
     ctrl = make_controller(setup, WALK, "rgb", config, backend="mujoco")
     data = perturbed_start(setup.world, 0, 0.0)
     ctrl.reset(data)
@@ -168,14 +168,10 @@ def test_carry_standing_keeps_the_legs_share_only_while_the_command_is_zero(setu
     previous = ctrl.warm_start_source()
     prior = torch.zeros(2, setup.world.nu)
     correction = previous.shifted_knots(data.time) - torch.as_tensor(previous.prior_target, dtype=torch.float32)
-    legs = torch.tensor([any(w in n for w in LEG_JOINT_WORDS) for n in setup.info.joint_names])
-    assert correction[:, legs].abs().max() > 1e-4
+    assert correction.abs().max() > 1e-4
     generation = ctrl.prior.generation + 1
-    walking = ctrl.mean_knots(data.time, prior, generation, np.array([0.0, 0.3, 0.0]))
-    standing = ctrl.mean_knots(data.time, prior, generation, np.zeros(3))
-    torch.testing.assert_close(walking[:, ~legs], 0.5 * correction[:, ~legs])
-    assert torch.equal(walking[:, legs], prior[:, legs])
-    torch.testing.assert_close(standing, 0.5 * correction)
+    assert torch.equal(ctrl.mean_knots(data.time, prior, generation, np.array([0.0, 0.3, 0.0])), prior)
+    torch.testing.assert_close(ctrl.mean_knots(data.time, prior, generation, np.zeros(3)), 0.5 * correction)
 
 
 def test_async_metrics_say_where_the_planner_cycle_goes(setup):

@@ -48,6 +48,7 @@ def test_diverged_samples_get_no_weight():
         ({"carry": 1.5}, "carry must be a share"),
         ({"carry": math.nan}, "carry must be a share"),
         ({"carry_joints": "arms"}, "carry_joints"),
+        ({"carry_when": "walking"}, "carry_when"),
         ({"carry": 0.5, "prior_in_loop": True, "horizon": 0.1}, "carry keeps a correction"),
     ],
 )
