@@ -84,7 +84,7 @@ class MPPIConfig:
     carry_joints: str = option("upper", choices=CARRY_JOINTS,
                                help="the joints whose correction --carry keeps: all, legs, or upper (all but the legs)")
     carry_when: str = option("always", choices=CARRY_WHEN,
-                             help="when --carry keeps it: always, or only while the prior's command is zero (standing)")
+                             help="when --carry keeps it: always, or only while the task's command is zero (standing)")
     seed: int = 0  # the planner's noise stream (the run's seed, set per episode)
 
     def __post_init__(self):
@@ -366,14 +366,15 @@ class KnotMPPI:
         self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
 
     def carried_mean(self, prior_knots: torch.Tensor, correction: torch.Tensor,
-                     command: torch.Tensor) -> torch.Tensor:
+                     task_command: torch.Tensor) -> torch.Tensor:
         """The mean of a plan for a new prior target: its knots [..., H, D] plus MPPIConfig.carry of the last plan's
         correction (its refined knots shifted to this plan's knot times, minus the prior target they refined);
-        carry_when 'standing': only where the prior's command [..., 3] is zero, elsewhere the prior's knots."""
+        carry_when 'standing': only where the task's command [..., 3] (before the guidance) is zero, elsewhere the
+        prior's knots."""
         carried = prior_knots + self._carry_share[prior_knots.device.type] * correction
         if self.config.carry_when == "always":
             return carried
-        standing = (torch.as_tensor(command, device=prior_knots.device) == 0).all(dim=-1)
+        standing = (torch.as_tensor(task_command, device=prior_knots.device) == 0).all(dim=-1)
         return torch.where(standing[..., None, None], carried, prior_knots)
 
     def reset(self, start_qpos) -> None:

@@ -217,7 +217,7 @@ class _Loop:
                 recovering = self.gate.update(t, qvel, qpos)
                 self.recovery_steps += recovering & self.alive
                 if latest is None or self.schedule.due(t):
-                    latest = self._plan(t, q_rl, generation, command, latest)
+                    latest = self._plan(t, q_rl, generation, command, self.commands[k], latest)
                     self.schedule.planned(t)
                 q_des = blended(self.gate.share.to(self.device), recovering.to(self.device), q_des,
                                 self._apply(latest, t, q_rl), self.gate.config.clip)
@@ -240,7 +240,8 @@ class _Loop:
         config, lines, limits = self.guidance
         return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits)
 
-    def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, latest):
+    def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, task_command: torch.Tensor,
+              latest):
         """Plans for all episodes from their worlds' states; the mean is each episode's previous plan shifted to
         t while the prior's target holds, else the prior's knots plus MPPIConfig.carry of the previous plan's
         correction (RGBController.mean_knots)."""
@@ -251,7 +252,7 @@ class _Loop:
         if latest is not None and self.warm_start and (same_target or self.planner.config.carry > 0):
             shifted = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
             mean = shifted if same_target else self.planner.carried_mean(
-                prior_knots, shifted - latest.prior_target[:, None], command)
+                prior_knots, shifted - latest.prior_target[:, None], task_command.to(self.device))
         start = time.perf_counter()
         start_event = _record_event(self.device)
         drift = self.gate.average.to(self.device, torch.float32)  # the pelvis' average velocity (gate.update's)

@@ -121,7 +121,8 @@ class RGBController:
         """The planners roll the prior out closed loop: they plan from the world's state at the prior's steps."""
         return self.planner.rollout_prior is not None
 
-    def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int, command: np.ndarray) -> torch.Tensor:
+    def mean_knots(self, t: float, prior_knots: torch.Tensor, generation: int,
+                   task_command: np.ndarray) -> torch.Tensor:
         """The next plan's mean: the previous plan shifted to start at t if it refined the same prior target
         (a warm start), else the prior's knots plus MPPIConfig.carry of the previous plan's correction (none by
         default). Prior in the loop every plan has a new prior target, so the residual starts at zero each time
@@ -136,7 +137,7 @@ class RGBController:
         if same_target:
             return shifted
         correction = shifted - torch.as_tensor(previous.prior_target, dtype=shifted.dtype)
-        return self.planner.carried_mean(prior_knots, correction, torch.as_tensor(command))
+        return self.planner.carried_mean(prior_knots, correction, torch.as_tensor(task_command))
 
     def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
@@ -150,10 +151,12 @@ class RGBController:
         return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
-                  command: np.ndarray, context=None, drift=(0.0, 0.0)) -> AppliedPlan:
+                  command: np.ndarray, context=None, drift=(0.0, 0.0), task_command=None) -> AppliedPlan:
+        """A plan refining the prior's target; ``command`` the prior's (guided) command the costs see,
+        ``task_command`` the task's before the guidance (carry_when 'standing'; None: ``command``)."""
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
-        mean = self.mean_knots(state.time, prior_knots, generation, command)
+        mean = self.mean_knots(state.time, prior_knots, generation, command if task_command is None else task_command)
         plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context,
                             drift=drift)
         self.stats.plan_latencies.append(time.perf_counter() - start)

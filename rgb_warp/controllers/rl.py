@@ -30,13 +30,14 @@ class RLController:
         self.generation = 0  # how many targets the policy has produced: which prior target q_des is
         self.q_des = np.array(self.q_default, dtype=float)
         self.current_command = np.asarray(self.command.first(), dtype=float)
+        self.task_command = self.current_command  # the schedule's, before the guidance
         if self.guidance is not None and data is not None:
             self.guidance.reset(data.qpos)
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
         self.stepped = self.step_count % self.decimation == 0  # a new target this step
         if self.stepped:
-            self.current_command = np.asarray(self.command(data.time), dtype=float)
+            self.current_command = self.task_command = np.asarray(self.command(data.time), dtype=float)
             if self.guidance is not None:
                 self.current_command = self.guidance.command(data.time, self.current_command, data.qpos)
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command, self.command_offset)

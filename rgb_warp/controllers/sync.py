@@ -60,7 +60,7 @@ class SyncRGB(RGBController):
         if due:
             self._latest = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
                                           self.prior.current_command, self.snapshot_context(data.time),
-                                          self.drift())
+                                          self.drift(), self.prior.task_command)
             self._warm = self._latest.plan
             self.schedule.planned(data.time)
         return self.executed(recovering, self._latest, data.time, q_rl)
