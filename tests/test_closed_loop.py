@@ -138,16 +138,22 @@ def test_warm_start_only_from_a_plan_of_the_same_prior_target(setup):
     assert torch.equal(ctrl.mean_knots(data.time, prior, generation + 1, walking), prior)
 
 
-def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(setup):
-    """MPPIConfig.carry: the mean for the prior's next target is that target plus the share of the last plan's
-    correction, on the upper body only (carry_joints 'upper'); the legs restart at the prior's target."""
-    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4, carry=0.5), backend="mujoco")
+def _after_the_first_plan(setup, config):
+    """A walk's controller after its first step and plan: (controller, data, a zero prior [H, J], that plan's
+    correction: its knots shifted to now minus the prior target it refined)."""
+    ctrl = make_controller(setup, WALK, "rgb", config, backend="mujoco")
     data = perturbed_start(setup.world, 0, 0.0)
     ctrl.reset(data)
     ctrl.act(data)
     previous = ctrl.warm_start_source()
-    prior = torch.zeros(2, setup.world.nu)
     correction = previous.shifted_knots(data.time) - torch.as_tensor(previous.prior_target, dtype=torch.float32)
+    return ctrl, data, torch.zeros(2, setup.world.nu), correction
+
+
+def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(setup):
+    """MPPIConfig.carry: the mean for the prior's next target is that target plus the share of the last plan's
+    correction, on the upper body only (carry_joints 'upper'); the legs restart at the prior's target."""
+    ctrl, data, prior, correction = _after_the_first_plan(setup, MPPIConfig(num_samples=4, carry=0.5))
     legs = torch.tensor([any(w in n for w in LEG_JOINT_WORDS) for n in setup.info.joint_names])
     assert correction[:, ~legs].abs().max() > 1e-4  # the plan corrected the upper body: there is a share to keep
     mean = ctrl.mean_knots(data.time, prior, ctrl.prior.generation + 1, np.zeros(3))
@@ -161,13 +167,7 @@ def test_carry_keeps_a_share_of_the_upper_body_correction_at_a_new_prior_target(
 def test_carry_when_standing_keeps_the_share_only_while_the_command_is_zero(setup):
     """carry_when 'standing': every joint's share while the prior's command is zero, none while it walks."""
     config = MPPIConfig(num_samples=4, carry=0.5, carry_joints="all", carry_when="standing")
-    ctrl = make_controller(setup, WALK, "rgb", config, backend="mujoco")
-    data = perturbed_start(setup.world, 0, 0.0)
-    ctrl.reset(data)
-    ctrl.act(data)
-    previous = ctrl.warm_start_source()
-    prior = torch.zeros(2, setup.world.nu)
-    correction = previous.shifted_knots(data.time) - torch.as_tensor(previous.prior_target, dtype=torch.float32)
+    ctrl, data, prior, correction = _after_the_first_plan(setup, config)
     assert correction.abs().max() > 1e-4
     generation = ctrl.prior.generation + 1
     assert torch.equal(ctrl.mean_knots(data.time, prior, generation, np.array([0.0, 0.3, 0.0])), prior)
