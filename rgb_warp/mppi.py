@@ -366,11 +366,11 @@ class KnotMPPI:
         self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
 
     def carried_mean(self, prior_knots: torch.Tensor, correction: torch.Tensor,
-                     task_command: torch.Tensor) -> torch.Tensor:
+                     task_command) -> torch.Tensor:
         """The mean of a plan for a new prior target: its knots [..., H, D] plus MPPIConfig.carry of the last plan's
         correction (its refined knots shifted to this plan's knot times, minus the prior target they refined);
-        carry_when 'standing': only where the task's command [..., 3] (before the guidance) is zero, elsewhere the
-        prior's knots."""
+        carry_when 'standing': only where the task's command [..., 3] (before the guidance; a tensor or an array)
+        is zero, elsewhere the prior's knots."""
         carried = prior_knots + self._carry_share[prior_knots.device.type] * correction
         if self.config.carry_when == "always":
             return carried

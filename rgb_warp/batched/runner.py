@@ -252,7 +252,7 @@ class _Loop:
         if latest is not None and self.warm_start and (same_target or self.planner.config.carry > 0):
             shifted = latest.evaluate([t - latest.t0 + kt for kt in latest.knot_times], self.planner)
             mean = shifted if same_target else self.planner.carried_mean(
-                prior_knots, shifted - latest.prior_target[:, None], task_command.to(self.device))
+                prior_knots, shifted - latest.prior_target[:, None], task_command)
         start = time.perf_counter()
         start_event = _record_event(self.device)
         drift = self.gate.average.to(self.device, torch.float32)  # the pelvis' average velocity (gate.update's)

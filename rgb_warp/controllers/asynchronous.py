@@ -116,7 +116,7 @@ class AsyncRGB(RGBController):
             if offer:
                 sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
                 self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
-                                  self.prior.current_command, context, self.drift(), self.prior.task_command)
+                                  self.prior.current_command, self.prior.task_command, context, self.drift())
                 self._cond.notify()
         return self.executed(recovering, latest, data.time, q_rl)
 

@@ -137,7 +137,7 @@ class RGBController:
         if same_target:
             return shifted
         correction = shifted - torch.as_tensor(previous.prior_target, dtype=shifted.dtype)
-        return self.planner.carried_mean(prior_knots, correction, torch.as_tensor(task_command))
+        return self.planner.carried_mean(prior_knots, correction, task_command)
 
     def nominal_knots(self, prior_target: np.ndarray) -> torch.Tensor:
         """[H, D] the prior's target held over the horizon (prior in the loop: and no command offset)."""
@@ -151,12 +151,12 @@ class RGBController:
         return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
-                  command: np.ndarray, context=None, drift=(0.0, 0.0), task_command=None) -> AppliedPlan:
+                  command: np.ndarray, task_command: np.ndarray, context=None, drift=(0.0, 0.0)) -> AppliedPlan:
         """A plan refining the prior's target; ``command`` the prior's (guided) command the costs see,
-        ``task_command`` the task's before the guidance (carry_when 'standing'; None: ``command``)."""
+        ``task_command`` the task's before the guidance (carry_when 'standing')."""
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
-        mean = self.mean_knots(state.time, prior_knots, generation, command if task_command is None else task_command)
+        mean = self.mean_knots(state.time, prior_knots, generation, task_command)
         plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context,
                             drift=drift)
         self.stats.plan_latencies.append(time.perf_counter() - start)

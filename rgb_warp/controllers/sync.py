@@ -59,8 +59,8 @@ class SyncRGB(RGBController):
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
         if due:
             self._latest = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
-                                          self.prior.current_command, self.snapshot_context(data.time),
-                                          self.drift(), self.prior.task_command)
+                                          self.prior.current_command, self.prior.task_command,
+                                          self.snapshot_context(data.time), self.drift())
             self._warm = self._latest.plan
             self.schedule.planned(data.time)
         return self.executed(recovering, self._latest, data.time, q_rl)
