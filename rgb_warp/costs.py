@@ -92,12 +92,26 @@ def base_yaw(qpos: torch.Tensor) -> torch.Tensor:
     return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def world_yaw_rate(qpos: torch.Tensor, qvel: torch.Tensor) -> torch.Tensor:
+    """The pelvis' angular velocity about the world z axis [rad/s] (a free joint's qvel[3:6] is in its body frame)."""
+    w, x, y, z = qpos[..., 3], qpos[..., 4], qpos[..., 5], qpos[..., 6]
+    return (2 * (x * z - w * y) * qvel[..., 3] + 2 * (y * z + w * x) * qvel[..., 4]
+            + (1 - 2 * (x * x + y * y)) * qvel[..., 5])
+
+
 # Why task errors saturate: the weights exp(-(S - S_min)/lambda) are as sharp as the samples' costs are spread,
 # and a quadratic cost's spread grows with the error. After a push or a spin (0.5 m, 90 deg off) the weighting
 # turned greedy (one sample takes all) and its corrections violent (0.5-1.1 rad at a joint), which tipped the robot
 # over where the prior alone walked on. Beyond ``saturation`` the cost grows linearly, so a large error weighs the
 # samples no more sharply than an error of about ``saturation`` does.
 TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: FastSAC's walk errors (0.02 m, 0.1 deg) stay quadratic
+
+# Why the heading term also sees the yaw rate: over 20 ms a yaw-joint correction barely turns the pelvis, so the heading
+# error cannot tell the samples apart, but the yaw rate it starts shows at once. After a push the warm-started plans
+# drove both hip-yaw and the waist-yaw joints 0.3 rad the same way and the pelvis spun at 170 deg/s to 47 deg off,
+# walking on away from its lane; the gait itself turns the pelvis at 0.11-0.15 rad/s RMS, 0.7 at most (pure RL).
+MAX_YAW_RATE = None  # [rad/s] beyond the command's yaw rate
+YAW_RATE_WEIGHT = 0.01  # per (rad/s)^2, relative to the term's weight per rad^2
 
 
 def saturated(squared_error: torch.Tensor, scale: float | None) -> torch.Tensor:
@@ -157,22 +171,34 @@ def _check_heading(params: dict) -> None:
         raise ValueError(f"cost term 'heading': deadband must be a finite number >= 0 [m], got {deadband!r}")
     if not (is_number(max_angle) and 0 < max_angle <= math.pi / 2):
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
+    max_rate, rate_weight = params["max_rate"], params["rate_weight"]
+    if max_rate is not None and not (is_number(max_rate) and 0 <= max_rate < math.inf):
+        raise ValueError(f"cost term 'heading': max_rate must be a finite number >= 0 [rad/s] (or None: off), "
+                         f"got {max_rate!r}")
+    if not (is_number(rate_weight) and 0 <= rate_weight < math.inf):
+        raise ValueError(f"cost term 'heading': rate_weight must be a finite number >= 0, got {rate_weight!r}")
 
 
 @register("heading", check=_check_heading)
 def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2, max_angle=math.pi / 2,
-            y_line=None, saturation=TASK_SATURATION) -> torch.Tensor:
+            y_line=None, saturation=TASK_SATURATION, max_rate=MAX_YAW_RATE, rate_weight=YAW_RATE_WEIGHT
+            ) -> torch.Tensor:
     """wrap(yaw - yaw_ref)^2 (``saturated`` beyond ``saturation`` [rad]), yaw_ref = yaw_des, or with ``lookahead``
     [m] (line-of-sight guidance, walks along x) yaw_des - atan(e / lookahead), at most ``max_angle`` [rad], e the
     current offset from the line y = y_line (default the start y) beyond ``deadband`` [m]: far off the line the
     walker heads back to it, which a 0.02 s horizon's lateral cost cannot ask for; within the deadband the
-    reference is yaw_des."""
+    reference is yaw_des. Plus ``rate_weight`` x (|w_z - wz| - ``max_rate``)_+^2, w_z the pelvis' world yaw rate
+    and wz the command's [rad/s] (``max_rate`` None: off): see MAX_YAW_RATE."""
     if lookahead is not None:
         line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
         offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
         beyond = beyond_deadband(offset, deadband)
         yaw_des = yaw_des - torch.atan(beyond / lookahead).clamp(-max_angle, max_angle)
-    return saturated(wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2, saturation)
+    cost = saturated(wrap_angle(base_yaw(rollout.qpos) - yaw_des) ** 2, saturation)
+    if max_rate is None or rate_weight == 0:
+        return cost
+    excess = (world_yaw_rate(rollout.qpos, rollout.qvel) - ctx.command[..., 2:3]).abs() - max_rate
+    return cost + rate_weight * torch.relu(excess) ** 2
 
 
 @register("base_height")
