@@ -110,6 +110,7 @@ TASK_SATURATION = 0.1  # [m] lateral, [rad] heading: FastSAC's walk errors (0.02
 # error cannot tell the samples apart, but the yaw rate it starts shows at once. After a push the warm-started plans
 # drove both hip-yaw and the waist-yaw joints 0.3 rad the same way and the pelvis spun at 170 deg/s to 47 deg off,
 # walking on away from its lane; the gait itself turns the pelvis at 0.11-0.15 rad/s RMS, 0.7 at most (pure RL).
+# Off by default: at 0.5 rad/s it halved that spin, but the paper's walk read 0.0256 instead of 0.0228 m.
 MAX_YAW_RATE = None  # [rad/s] beyond the command's yaw rate
 YAW_RATE_WEIGHT = 0.01  # per (rad/s)^2, relative to the term's weight per rad^2
 

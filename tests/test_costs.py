@@ -126,12 +126,11 @@ def test_heading_sees_a_yaw_rate_beyond_max_rate():
     r.qpos[2, :, 3:7] = torch.tensor([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0])  # rolled 90 deg:
     r.qvel[2, :, 4] = -1.5  # the body y axis is the world z axis
     term = CostTerm("heading", 1.0, {"max_rate": 0.5, "rate_weight": 0.1, "saturation": None})
-    rolled = _huber(0.0)  # the roll turns no yaw
-    expected = torch.tensor([[0.1 * 1.0**2] * 3, [0.0] * 3, [rolled + 0.1 * 1.0**2] * 3])
+    expected = torch.tensor([[0.1 * 1.0**2] * 3, [0.0] * 3, [0.1 * 1.0**2] * 3])  # the roll turns no yaw
     torch.testing.assert_close(term.evaluate(r, _ctx()), expected, atol=1e-6, rtol=0)
     turning = term.evaluate(r, _ctx(command=(1.0, 0.0, 1.5)))  # commanded to turn at 1.5 rad/s
     torch.testing.assert_close(turning[0], torch.zeros(3), atol=1e-6, rtol=0)
-    assert (turning[1] > 0).all()  # 1.1 rad/s short of the command's rate
+    torch.testing.assert_close(turning[1], torch.full((3,), 0.1 * 0.6**2), atol=1e-6, rtol=0)  # 1.1 rad/s short
     off = CostTerm("heading", 1.0, {"max_rate": None, "saturation": None})
     torch.testing.assert_close(off.evaluate(r, _ctx())[:2], torch.zeros(2, 3), atol=0, rtol=0)
     for bad in ({"max_rate": -0.1}, {"max_rate": math.inf}, {"max_rate": True}, {"rate_weight": -1.0},
