@@ -78,6 +78,10 @@ class LoopConfig:
                                         help="async mode: planners in their own threads (and CUDA streams); "
                                              "auto: 2 for the Warp backend on a GPU in async mode, else 1")
     warm_start: bool = option(True, help="start a plan from the previous one while the prior's target holds")
+    plan_delay: float = option(0.0, parse=float,
+                                 help="sync mode, episodes engine: a plan takes effect this many simulated s after "
+                                      "the state it starts from, and the next starts once it does (an async "
+                                      "planner's latency, simulated deterministically); 0: at once")
     engine: str = option("auto", choices=("auto", "episodes", "batched"),
                          help="sync mode: batched steps all seeds of a run together (rgb_warp.batched; not with "
                               "--prior-in-loop); episodes: one after another; auto: batched with warp on a GPU")
@@ -93,6 +97,12 @@ class LoopConfig:
             raise ValueError(f"unknown engine {self.engine!r}; choose auto, episodes or batched")
         if self.mode == "async" and self.engine == "batched":
             raise ValueError("the batched engine is synchronous: use --mode sync (or --engine episodes)")
+        if not (math.isfinite(self.plan_delay) and self.plan_delay >= 0):
+            raise ValueError(f"plan_delay must be a finite number >= 0 [s], got {self.plan_delay}")
+        if self.plan_delay > 0 and self.mode == "async":
+            raise ValueError("plan_delay simulates a planner's delay in sync mode; an async planner has its own")
+        if self.plan_delay > 0 and self.engine == "batched":
+            raise ValueError("the batched engine does not simulate a plan delay: use --engine episodes")
         if self.mode == "sync" and self.planner_threads not in ("auto", 1):
             raise ValueError(f"planner_threads {self.planner_threads} needs async mode (mode is sync)")
 
@@ -212,11 +222,13 @@ def resolve_loop(loop: LoopConfig, backend: str) -> LoopConfig:
     planners where they pay (an H100: one fast planner 250 Hz, two 450 Hz), else one (on a CPU the physics
     already uses every core)."""
     warp_on_gpu = backend == "warp" and torch.cuda.is_available()
-    mode = loop.mode if loop.mode != "auto" else ("async" if warp_on_gpu and loop.engine != "batched" else "sync")
+    mode = loop.mode if loop.mode != "auto" else (
+        "async" if warp_on_gpu and loop.engine != "batched" and loop.plan_delay == 0 else "sync")
     threads = loop.planner_threads
     if threads == "auto":
         threads = 2 if mode == "async" and warp_on_gpu else 1
-    engine = loop.engine if loop.engine != "auto" else ("batched" if mode == "sync" and warp_on_gpu else "episodes")
+    engine = loop.engine if loop.engine != "auto" else (
+        "batched" if mode == "sync" and warp_on_gpu and loop.plan_delay == 0 else "episodes")
     return replace(loop, mode=mode, planner_threads=threads, engine=engine)
 
 

@@ -104,7 +104,7 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     loop = resolve_loop(loop or LoopConfig(), backend)
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
-                       robustness.recovery)
+                       robustness.recovery, loop.plan_delay)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]

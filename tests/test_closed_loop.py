@@ -125,6 +125,38 @@ def test_planner_threads_need_async_mode(setup):
                         loop=LoopConfig(planner_threads=2))
 
 
+def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
+    """plan_delay: the world executes the prior alone until the first plan takes effect, every applied plan is at
+    least the delay old, the next plan starts only once the last took effect, and the executed targets differ from
+    a run without the delay (same seed)."""
+    delay, dt = 0.006, setup.world.opt.timestep
+    runs = {}
+    for d in (0.0, delay):
+        ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                               loop=LoopConfig(mode="sync", plan_delay=d))
+        traj = run_episode(setup.world, ctrl, 0.1, seed=0)
+        runs[d] = (ctrl, traj)
+    ctrl, traj = runs[delay]
+    rl = run_episode(setup.world, make_controller(setup, WALK, "rl"), 0.1, seed=0)
+    first = int(round(delay / dt))
+    np.testing.assert_array_equal(traj.q_des[:first], rl.q_des[:first])  # no plan yet: the prior alone
+    assert not np.array_equal(traj.q_des[first], rl.q_des[first])
+    assert min(ctrl.stats.staleness) >= delay - 1e-9
+    assert np.diff(ctrl.stats.plan_times).min() >= delay - 1e-9  # one planner: back to back at most
+    assert len(ctrl.stats.plan_times) < len(runs[0.0][0].stats.plan_times)
+    assert not np.array_equal(traj.q_des, runs[0.0][1].q_des)
+
+
+def test_plan_delay_is_validated():
+    for bad in (-0.001, math.inf, math.nan):
+        with pytest.raises(ValueError, match="plan_delay must be"):
+            LoopConfig(mode="sync", plan_delay=bad)
+    with pytest.raises(ValueError, match="plan_delay simulates"):
+        LoopConfig(mode="async", plan_delay=0.005)
+    with pytest.raises(ValueError, match="batched engine does not simulate"):
+        LoopConfig(mode="sync", engine="batched", plan_delay=0.005)
+
+
 def test_warm_start_only_from_a_plan_of_the_same_prior_target(setup):
     """A plan refining an older prior target must not seed the next plan (the prior moved at 50 Hz)."""
     ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco")

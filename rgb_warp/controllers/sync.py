@@ -1,11 +1,13 @@
 """Synchronous RGB: the world waits while the planner plans (deterministic)."""
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from rgb_warp.backends.base import SimState
-from rgb_warp.controllers.rgb import RGBController
+from rgb_warp.controllers.rgb import AppliedPlan, RGBController
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
 
@@ -37,16 +39,25 @@ class ReplanSchedule:
 
 class SyncRGB(RGBController):
     """Plans every 1/replan_rate s of simulated time from the world's current state (prior in the loop: at the
-    first of the prior's steps due)."""
+    first of the prior's steps due).
+
+    plan_delay [s]: a plan takes effect that long after the state it starts from, and the next plan starts once
+    it does (one planner, as in async mode, where plans start from a state some ms old); meanwhile the world
+    executes the previous plan. The next plan warm-starts from the newest one made, as an async planner does."""
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
-                 warm_start: bool = True, recovery=None):
+                 warm_start: bool = True, recovery=None, plan_delay: float = 0.0):
+        if not (math.isfinite(plan_delay) and plan_delay >= 0):
+            raise ValueError(f"plan_delay must be a finite number >= 0 [s], got {plan_delay}")
         self.schedule = ReplanSchedule(replan_rate)
+        self.plan_delay = plan_delay
+        self._pending: tuple[float, AppliedPlan] | None = None  # (when it takes effect, the plan)
         super().__init__(prior, [planner], active, warm_start, recovery)
 
     def reset(self, data: mujoco.MjData) -> None:
         super().reset(data)
         self.schedule.reset(float(data.time))
+        self._pending = None
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
         recovering = self.recovering(data)
@@ -54,13 +65,19 @@ class SyncRGB(RGBController):
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
-        due = self._latest is None or self.schedule.due(data.time)
+        if self._pending is not None and data.time + 1e-9 >= self._pending[0]:
+            self._latest, self._pending = self._pending[1], None
+        due = (self._latest is None and self._pending is None) or self.schedule.due(data.time)
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
-        if due:
-            self._latest = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
-                                          self.prior.current_command, self.prior.task_command,
-                                          self.snapshot_context(data.time), self.drift())
-            self._warm = self._latest.plan
+        if due and self._pending is None:
+            plan = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
+                                  self.prior.current_command, self.prior.task_command,
+                                  self.snapshot_context(data.time), self.drift())
+            self._warm = plan.plan
+            if self.plan_delay > 0:
+                self._pending = (float(data.time) + self.plan_delay, plan)
+            else:
+                self._latest = plan
             self.schedule.planned(data.time)
         return self.executed(recovering, self._latest, data.time, q_rl)
