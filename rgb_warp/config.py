@@ -79,9 +79,9 @@ class LoopConfig:
                                              "auto: 2 for the Warp backend on a GPU in async mode, else 1")
     warm_start: bool = option(True, help="start a plan from the previous one while the prior's target holds")
     plan_delay: float = option(0.0, parse=float,
-                                 help="sync mode, episodes engine: a plan takes effect this many simulated s after "
-                                      "the state it starts from, and the next starts once it does (an async "
-                                      "planner's latency, simulated deterministically); 0: at once")
+                               help="sync mode, episodes engine: a plan takes effect this many simulated s after "
+                                    "the state it starts from, and the next starts once it does (an async "
+                                    "planner's latency, simulated deterministically); 0: at once")
     engine: str = option("auto", choices=("auto", "episodes", "batched"),
                          help="sync mode: batched steps all seeds of a run together (rgb_warp.batched; not with "
                               "--prior-in-loop); episodes: one after another; auto: batched with warp on a GPU")

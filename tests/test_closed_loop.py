@@ -147,10 +147,13 @@ def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
     assert not np.array_equal(traj.q_des, runs[0.0][1].q_des)
 
 
-def test_plan_delay_is_validated():
+def test_plan_delay_is_validated(setup):
     for bad in (-0.001, math.inf, math.nan):
         with pytest.raises(ValueError, match="plan_delay must be"):
             LoopConfig(mode="sync", plan_delay=bad)
+    with pytest.raises(ValueError, match="not shorter than the planner's horizon"):
+        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                        loop=LoopConfig(mode="sync", plan_delay=0.02))
     with pytest.raises(ValueError, match="plan_delay simulates"):
         LoopConfig(mode="async", plan_delay=0.005)
     with pytest.raises(ValueError, match="batched engine does not simulate"):

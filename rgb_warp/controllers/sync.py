@@ -53,6 +53,9 @@ class SyncRGB(RGBController):
         self.plan_delay = plan_delay
         self._pending: tuple[float, AppliedPlan] | None = None  # (when it takes effect, the plan)
         super().__init__(prior, [planner], active, warm_start, recovery)
+        if plan_delay >= self.horizon:
+            raise ValueError(f"plan_delay {plan_delay} s is not shorter than the planner's horizon {self.horizon} s: "
+                             f"every plan would take effect too old to apply")
 
     def reset(self, data: mujoco.MjData) -> None:
         super().reset(data)
