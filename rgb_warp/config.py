@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from rgb_warp.controllers.sync import REPLAN_RATE
+from rgb_warp.controllers.sync import REPLAN_RATE, check_plan_delay
 from rgb_warp.disturbances import Push
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import nonnegative, option, positive
@@ -97,8 +97,7 @@ class LoopConfig:
             raise ValueError(f"unknown engine {self.engine!r}; choose auto, episodes or batched")
         if self.mode == "async" and self.engine == "batched":
             raise ValueError("the batched engine is synchronous: use --mode sync (or --engine episodes)")
-        if not (math.isfinite(self.plan_delay) and self.plan_delay >= 0):
-            raise ValueError(f"plan_delay must be a finite number >= 0 [s], got {self.plan_delay}")
+        check_plan_delay(self.plan_delay)
         if self.plan_delay > 0 and self.mode == "async":
             raise ValueError("plan_delay simulates a planner's delay in sync mode; an async planner has its own")
         if self.plan_delay > 0 and self.engine == "batched":

@@ -14,6 +14,12 @@ from rgb_warp.mppi import KnotMPPI
 REPLAN_RATE = 280.0  # [Hz] of simulated time: the paper's average planner update rate
 
 
+def check_plan_delay(delay: float) -> None:
+    """A simulated plan delay [s] is a finite number >= 0 (LoopConfig's and SyncRGB's rule)."""
+    if not (math.isfinite(delay) and delay >= 0):
+        raise ValueError(f"plan_delay must be a finite number >= 0 [s], got {delay}")
+
+
 class ReplanSchedule:
     """When a synchronous plan is due: at the episode's first step, then every 1/rate s of simulated time (a
     plan that comes late does not shift the grid). SyncRGB's rule; the batched runner decides it the same way."""
@@ -47,8 +53,7 @@ class SyncRGB(RGBController):
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
                  warm_start: bool = True, recovery=None, plan_delay: float = 0.0):
-        if not (math.isfinite(plan_delay) and plan_delay >= 0):
-            raise ValueError(f"plan_delay must be a finite number >= 0 [s], got {plan_delay}")
+        check_plan_delay(plan_delay)
         self.schedule = ReplanSchedule(replan_rate)
         self.plan_delay = plan_delay
         self._pending: tuple[float, AppliedPlan] | None = None  # (when it takes effect, the plan)
@@ -70,10 +75,11 @@ class SyncRGB(RGBController):
             return q_rl
         if self._pending is not None and data.time + 1e-9 >= self._pending[0]:
             self._latest, self._pending = self._pending[1], None
-        due = (self._latest is None and self._pending is None) or self.schedule.due(data.time)
+        # one planner: while a plan is on its way (plan_delay) the next waits
+        due = self._pending is None and (self._latest is None or self.schedule.due(data.time))
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
-        if due and self._pending is None:
+        if due:
             plan = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
                                   self.prior.current_command, self.prior.task_command,
                                   self.snapshot_context(data.time), self.drift())
