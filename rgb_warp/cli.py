@@ -56,6 +56,8 @@ TABLE_ROWS = [
     ("update_rate_hz_p5", "update rate p5 [Hz]", "{:.0f}"),
     ("staleness_ms_mean", "plan staleness mean [ms]", "{:.1f}"),
     ("stale_fraction", "steps on prior (plan too old)", "{:.2f}"),
+    ("plan_delay_ms_mean", "plan delay mean: state to world [ms]", "{:.1f}"),
+    ("predicted_ms_mean", "  start state predicted ahead [ms]", "{:.1f}"),
     ("superseded_plans", "plans dropped (newer one first)", "{}"),
     ("real_time_factor", "real-time factor", "{:.2f}"),
     ("act_ms_p99", "world: controller step p99 [ms]", "{:.2f}"),

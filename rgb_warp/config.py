@@ -82,6 +82,10 @@ class LoopConfig:
                                help="sync mode, episodes engine: a plan takes effect this many simulated s after "
                                     "the state it starts from, and the next starts once it does (an async "
                                     "planner's latency, simulated deterministically); 0: at once")
+    delay_compensation: bool | None = option(None, boolean=True,
+                                             help="a delayed plan (async, or --plan-delay) starts from the world's "
+                                                  "state predicted for when it takes effect (rgb_warp.prediction); "
+                                                  "default: on, but not with --prior-in-loop")
     engine: str = option("auto", choices=("auto", "episodes", "batched"),
                          help="sync mode: batched steps all seeds of a run together (rgb_warp.batched; not with "
                               "--prior-in-loop); episodes: one after another; auto: batched with warp on a GPU")
@@ -102,6 +106,8 @@ class LoopConfig:
             raise ValueError("plan_delay simulates a planner's delay in sync mode; an async planner has its own")
         if self.plan_delay > 0 and self.engine == "batched":
             raise ValueError("the batched engine does not simulate a plan delay: use --engine episodes")
+        if self.delay_compensation not in (None, True, False):
+            raise ValueError(f"delay_compensation must be None (auto), True or False, got {self.delay_compensation!r}")
         if self.mode == "sync" and self.planner_threads not in ("auto", 1):
             raise ValueError(f"planner_threads {self.planner_threads} needs async mode (mode is sync)")
 

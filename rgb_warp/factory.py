@@ -12,6 +12,7 @@ from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, res
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
 from rgb_warp.guidance import EpisodeGuidance, command_limits, guides, lateral_reference
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
+from rgb_warp.prediction import StatePredictor
 from rgb_warp.prior import Policy
 from rgb_warp.robot import PlannerModelOptions, RobotInfo, build_model, build_planner_model, robot_info
 from rgb_warp.robustness import RobustnessConfig
@@ -102,10 +103,16 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
         return prior
     backend = resolve_backend(backend)
     loop = resolve_loop(loop or LoopConfig(), backend)
+    if loop.delay_compensation and config.prior_in_loop:
+        raise ValueError("delay compensation is not built for the prior-in-the-loop mode (its plans start at the "
+                         "prior's steps): use --no-delay-compensation")
+    # delay compensation: on unless switched off, or the prior is in the loop (rgb_warp.prediction)
+    compensate = loop.delay_compensation is not False and not config.prior_in_loop
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
-                       robustness.recovery, loop.plan_delay)
+                       robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]
-    return AsyncRGB(prior, planners, active, loop.warm_start, robustness.recovery)
+    predictors = [StatePredictor(setup.world) for _ in planners] if compensate else None
+    return AsyncRGB(prior, planners, active, loop.warm_start, robustness.recovery, predictors)

@@ -148,6 +148,8 @@ def planner_metrics(controller) -> dict:
             "staleness_ms_mean": float(stale.mean()) if stale.size else float("nan"),
             "staleness_ms_p95": float(np.percentile(stale, 95)) if stale.size else float("nan"),
             "stale_fraction": s.stale_steps / max(1, len(s.staleness)),
+            "plan_delay_ms_mean": float(np.mean(s.plan_delays) * 1e3) if s.plan_delays else float("nan"),
+            "predicted_ms_mean": float(np.mean(s.predicted_delays) * 1e3) if s.predicted_delays else 0.0,
             "planner_threads": len(controller.planners),
             **_cycle_metrics(s.planner_cycles),
             "superseded_plans": s.superseded_plans,

@@ -114,6 +114,21 @@ def test_async_planner_threads_share_the_work(setup):
     assert ctrl.planner_stats().plans == sum(p.stats.plans for p in planners)
     assert len(ctrl.stats.plan_done_wall) + ctrl.stats.superseded_plans == ctrl.planner_stats().plans
     assert ctrl.running_threads == 0
+    # delay compensation (the default): after the first plans, each starts from a state predicted over the recent
+    # plans' mean delay, in whole world steps
+    delays = np.array(ctrl.stats.predicted_delays)
+    assert len(ctrl.stats.plan_delays) == len(ctrl.stats.plan_done_wall) and min(ctrl.stats.plan_delays) > 0
+    assert len(delays) > 0 and delays.min() > 0
+    np.testing.assert_allclose(delays / setup.world.opt.timestep, np.round(delays / setup.world.opt.timestep),
+                               atol=1e-6)
+
+
+def test_async_without_delay_compensation_plans_from_the_newest_state(setup):
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=8), backend="mujoco",
+                           loop=LoopConfig(mode="async", delay_compensation=False))
+    run_episode(setup.world, ctrl, 0.3, seed=0, realtime=True)
+    assert ctrl.stats.plan_done_wall and not ctrl.stats.predicted_delays
+    assert ctrl.predictors is None
 
 
 def test_planner_threads_need_async_mode(setup):
@@ -126,14 +141,14 @@ def test_planner_threads_need_async_mode(setup):
 
 
 def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
-    """plan_delay: the world executes the prior alone until the first plan takes effect, every applied plan is at
-    least the delay old, the next plan starts only once the last took effect, and the executed targets differ from
-    a run without the delay (same seed)."""
+    """plan_delay (without delay compensation): the world executes the prior alone until the first plan takes
+    effect, every applied plan is at least the delay old, the next plan starts only once the last took effect, and
+    the executed targets differ from a run without the delay (same seed)."""
     delay, dt = 0.006, setup.world.opt.timestep
     runs = {}
     for d in (0.0, delay):
         ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
-                               loop=LoopConfig(mode="sync", plan_delay=d))
+                               loop=LoopConfig(mode="sync", plan_delay=d, delay_compensation=False))
         traj = run_episode(setup.world, ctrl, 0.1, seed=0)
         runs[d] = (ctrl, traj)
     ctrl, traj = runs[delay]
@@ -147,6 +162,33 @@ def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
     assert not np.array_equal(traj.q_des, runs[0.0][1].q_des)
 
 
+def test_delay_compensation_plans_from_the_state_the_world_reaches(setup):
+    """With a plan delay, each plan starts from the world's state predicted for the step it takes effect at: where
+    the prior kept its target over the delay, exactly the state the world reached; and it is applied from its
+    start on (staleness 0 at that step)."""
+    delay, dt = 0.007, setup.world.opt.timestep
+    ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                           loop=LoopConfig(mode="sync", plan_delay=delay))
+    starts = []
+    plan = ctrl.planner.plan
+    ctrl.planner.plan = lambda state, *args, **kwargs: starts.append(state) or plan(state, *args, **kwargs)
+    traj = run_episode(setup.world, ctrl, 0.2, seed=0)
+    steps = math.ceil(delay / dt - 1e-9)
+    compared = 0
+    for state in (s for s in starts if s.time <= traj.time[-1]):  # the last may take effect after the episode
+        i = int(np.flatnonzero(np.isclose(traj.time, state.time, atol=1e-9, rtol=0))[0])
+        source = i - steps  # the world's step the plan was made at
+        prior_stepped = any(k % ctrl.prior.decimation == 0 for k in range(source + 1, i))
+        if not prior_stepped:
+            np.testing.assert_array_equal(state.qpos, traj.qpos[i])
+            compared += 1
+        else:
+            assert not np.array_equal(state.qpos, traj.qpos[i])  # the prior's new target: not foreseen
+    assert compared >= len(starts) // 2 > 3
+    assert min(ctrl.stats.staleness) == pytest.approx(0.0, abs=1e-9)
+    assert max(ctrl.stats.staleness) < delay
+
+
 def test_plan_delay_is_validated(setup):
     for bad in (-0.001, math.inf, math.nan):
         with pytest.raises(ValueError, match="plan_delay must be"):
@@ -158,6 +200,11 @@ def test_plan_delay_is_validated(setup):
         LoopConfig(mode="async", plan_delay=0.005)
     with pytest.raises(ValueError, match="batched engine does not simulate"):
         LoopConfig(mode="sync", engine="batched", plan_delay=0.005)
+    with pytest.raises(ValueError, match="delay_compensation must be"):
+        LoopConfig(delay_compensation="yes")
+    with pytest.raises(ValueError, match="delay compensation is not built for the prior-in-the-loop mode"):
+        make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4, horizon=0.04, prior_in_loop=True),
+                        backend="mujoco", loop=LoopConfig(mode="sync", delay_compensation=True))
 
 
 def test_warm_start_only_from_a_plan_of_the_same_prior_target(setup):

@@ -13,6 +13,7 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.realtime import real_time_process
 from rgb_warp.controllers.rgb import AppliedPlan, RGBController
 from rgb_warp.mppi import KnotMPPI
+from rgb_warp.prediction import DelayEstimate, StatePredictor, delay_steps
 
 
 class AsyncRGB(RGBController):
@@ -22,15 +23,31 @@ class AsyncRGB(RGBController):
     Several planners (own backend, own CUDA stream) stagger and deliver up to K x the update rate of one while
     each plan keeps one planner's latency (on a GPU at small N most of a plan is launch latency, not work).
     A plan that finishes after one from a newer state is dropped.
+
+    ``predictors`` (rgb_warp.prediction, one per planner): each plan starts from the world's state predicted over
+    the delay the recent plans had (from their state to the world), and takes effect at the predicted time.
     """
+
+    def __init__(self, prior, planners: list[KnotMPPI], active: bool, warm_start: bool = True, recovery=None,
+                 predictors: list[StatePredictor] | None = None):
+        super().__init__(prior, planners, active, warm_start, recovery)
+        if predictors is not None and len(predictors) != len(planners):
+            raise ValueError(f"{len(predictors)} state predictors for {len(planners)} planners: one each")
+        if predictors is not None and self.prior_in_loop:
+            raise ValueError("delay compensation is not built for the prior-in-the-loop mode (its plans start at "
+                             "the prior's steps)")
+        self.predictors = predictors
 
     def reset(self, data: mujoco.MjData) -> None:
         self.end_episode()
         super().reset(data)
         self._cond = threading.Condition()
         self._stop = threading.Event()
-        # (sequence, state, prior target, its generation, command, context, drift)
+        # (sequence, recovering, state, prior target, its generation, command, task command, context, drift)
         self._snapshot: tuple | None = None
+        self._pending: AppliedPlan | None = None  # handed over, takes effect at its t0 (a predicted start)
+        self._world_time = float(data.time)  # the world's step now (for the plans' delays)
+        self.delay = DelayEstimate()
         self._taken = 0  # sequence number of the newest snapshot a planner took
         self._error: BaseException | None = None
         self._threads: list[threading.Thread] = []
@@ -40,7 +57,8 @@ class AsyncRGB(RGBController):
         self._process_settings = ExitStack()  # undone in end_episode()
         self._process_settings.enter_context(real_time_process())
         for k, planner in enumerate(self.planners):
-            thread = threading.Thread(target=self._work, args=(planner, self._cond, self._stop),
+            predictor = None if self.predictors is None else self.predictors[k]
+            thread = threading.Thread(target=self._work, args=(planner, predictor, self._cond, self._stop),
                                       name=f"rgb-planner-{k}", daemon=True)
             thread.start()
             self._threads.append(thread)
@@ -71,7 +89,8 @@ class AsyncRGB(RGBController):
                 cond.wait(timeout=0.1)
         return None
 
-    def _work(self, planner: KnotMPPI, cond: threading.Condition, stop: threading.Event) -> None:
+    def _work(self, planner: KnotMPPI, predictor: StatePredictor | None, cond: threading.Condition,
+              stop: threading.Event) -> None:
         """One planner thread of one episode (its own cond/stop: a late thread never touches the next episode)."""
         # own stream: the planners' graphs run concurrently on the GPU (torch's current stream is per thread)
         stream = torch.cuda.stream(torch.cuda.Stream(planner.device)) if planner.device.type == "cuda" else None
@@ -82,21 +101,41 @@ class AsyncRGB(RGBController):
                     if (snapshot := self._next_snapshot(cond, stop)) is None:
                         break
                     plan_start = time.perf_counter()
-                    applied = self.make_plan(planner, *snapshot)
+                    recovering, state, q_rl, *rest = snapshot
+                    start = state if predictor is None else self._predicted_start(predictor, state, q_rl, recovering)
+                    applied = self.make_plan(planner, start, q_rl, *rest, source_time=state.time)
                     plan_end = time.perf_counter()
                     self._hand_over(applied, cycle_start, plan_start, plan_end)
         except BaseException as exc:  # surfaced in act(): a dead planner must not go unnoticed
             self._error = exc
+
+    def _predicted_start(self, predictor: StatePredictor, state: SimState, q_rl: np.ndarray,
+                         recovering: bool) -> SimState:
+        """``state`` predicted over the recent plans' mean delay, the world meanwhile executing the plans handed
+        over so far (each from its t0 on)."""
+        with self._cond:
+            steps = delay_steps(self.delay.seconds, self.physics_dt)
+            plans = [p for p in (self._pending, self._latest) if p is not None]
+        if steps == 0:
+            return state
+        applied_at = lambda t: next((p for p in plans if p.plan.t0 <= t + 1e-9), None)
+        predicted = self.predicted_state(predictor, state, steps, recovering, applied_at, q_rl)
+        self.stats.predicted_delays.append(predicted.time - state.time)
+        return predicted
 
     def _hand_over(self, applied: AppliedPlan, cycle_start: float, plan_start: float, plan_end: float) -> None:
         # where a planner's cycle goes: waiting for a newer world state, the plan (with its warm start), the rest
         self.stats.planner_cycles.append((plan_start - cycle_start, plan_end - plan_start,
                                           time.perf_counter() - cycle_start))
         with self._cond:
-            if self._latest is not None and applied.plan.t0 < self._latest.plan.t0:
+            newest = self._pending or self._latest
+            if newest is not None and applied.source_time < newest.source_time:
                 self.stats.superseded_plans += 1
                 return
-            self._latest = applied
+            delay = self._world_time + self.physics_dt - applied.source_time  # it reaches the world's next step
+            self.delay.add(delay)
+            self.stats.plan_delays.append(delay)
+            self._pending = applied  # the world takes it at its next step at or after t0
             self._warm = applied.plan
             self.stats.plan_done_wall.append(time.perf_counter())
 
@@ -104,6 +143,9 @@ class AsyncRGB(RGBController):
         if self._error is not None:
             raise RuntimeError("the asynchronous planner thread failed") from self._error
         with self._cond:  # one plan per world step: the command offset and the targets from the same one
+            self._world_time = float(data.time)
+            if self._pending is not None and data.time + 1e-9 >= self._pending.plan.t0:
+                self._latest, self._pending = self._pending, None
             latest = self._latest
         recovering = self.recovering(data)
         self.set_command_offset(None if recovering else latest, data.time)
@@ -115,7 +157,7 @@ class AsyncRGB(RGBController):
         with self._cond:
             if offer:
                 sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
-                self._snapshot = (sequence, SimState.from_data(data), q_rl.copy(), self.prior.generation,
+                self._snapshot = (sequence, recovering, SimState.from_data(data), q_rl.copy(), self.prior.generation,
                                   self.prior.current_command, self.prior.task_command, context, self.drift())
                 self._cond.notify()
         return self.executed(recovering, latest, data.time, q_rl)

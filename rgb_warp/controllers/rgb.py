@@ -12,6 +12,7 @@ import torch
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
+from rgb_warp.prediction import StatePredictor
 from rgb_warp.prior import POLICY_DT
 from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
 from rgb_warp.rollout_prior import COMMAND_CHANNELS
@@ -30,6 +31,8 @@ class RGBStats:
     plan_done_wall: list[float] = field(default_factory=list)  # wall clock at each applied plan's completion
     planner_cycles: list[tuple[float, float, float]] = field(default_factory=list)  # (wait, plan, cycle) wall s
     superseded_plans: int = 0  # finished after a plan from a newer state: dropped
+    plan_delays: list[float] = field(default_factory=list)  # simulated s from each plan's state to the world's step
+    predicted_delays: list[float] = field(default_factory=list)  # s each plan's start state was predicted ahead
 
 
 def table_steps(horizon: float, physics_dt: float) -> int:
@@ -41,6 +44,7 @@ def table_steps(horizon: float, physics_dt: float) -> int:
 class AppliedPlan:
     plan: Plan
     table: np.ndarray  # [steps, D] the refined knot channels at the plan's start + k physics steps
+    source_time: float  # the world state's time it was planned from (plan.t0 is later where that was predicted)
 
 
 class RGBController:
@@ -151,9 +155,11 @@ class RGBController:
         return self.prior.rollout_context(t, self.planner.policy_steps) if self.prior_in_loop else None
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
-                  command: np.ndarray, task_command: np.ndarray, context=None, drift=(0.0, 0.0)) -> AppliedPlan:
+                  command: np.ndarray, task_command: np.ndarray, context=None, drift=(0.0, 0.0),
+                  source_time: float | None = None) -> AppliedPlan:
         """A plan refining the prior's target; ``command`` the prior's (guided) command the costs see,
-        ``task_command`` the task's before the guidance (carry_when 'standing')."""
+        ``task_command`` the task's before the guidance (carry_when 'standing'); ``source_time``: the world state's
+        time where ``state`` is predicted from it (default: its own)."""
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
         mean = self.mean_knots(state.time, prior_knots, generation, task_command)
@@ -161,27 +167,42 @@ class RGBController:
                             drift=drift)
         self.stats.plan_latencies.append(time.perf_counter() - start)
         self.stats.plan_times.append(state.time)
-        return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps))
+        return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps),
+                           state.time if source_time is None else source_time)
 
-    def apply(self, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
+    def apply(self, applied: AppliedPlan | None, t: float, q_rl: np.ndarray, record: bool = True) -> np.ndarray:
+        """``record``: count the step in the staleness statistics (not for a prediction's steps)."""
         if applied is None:
             return q_rl
         age = t - applied.plan.t0
-        self.stats.staleness.append(age)
         step = int(round(age / self.physics_dt))
+        if step < 0:  # a plan is applied from its start on (a predicted start waits: see predicted_state)
+            raise RuntimeError(f"plan from t0 = {applied.plan.t0:.4f} s applied at {t:.4f} s, before it starts")
+        if record:
+            self.stats.staleness.append(age)
         if step >= len(applied.table):
-            self.stats.stale_steps += 1
+            self.stats.stale_steps += record
             return q_rl
         J = len(q_rl)
         return applied.table[step, :J] + (q_rl - applied.plan.prior_target)
 
-    def executed(self, recovering: bool, applied: AppliedPlan | None, t: float, q_rl: np.ndarray) -> np.ndarray:
+    def executed(self, recovering: bool, applied: AppliedPlan | None, t: float, q_rl: np.ndarray,
+                 record: bool = True) -> np.ndarray:
         """The target the world executes: the plan's, or while recovering the prior's plus the gate's blend of the
         plan's correction (rgb_warp.recovery.blended)."""
         blend = float(self.gate.share[0]) if recovering else 1.0
         if blend == 0:  # the prior alone: no plan lookup (nor its staleness statistics)
             return q_rl
-        return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl), self.gate.config.clip)
+        return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl, record), self.gate.config.clip)
+
+    def predicted_state(self, predictor: StatePredictor, state: SimState, steps: int, recovering: bool,
+                        applied_at, q_rl: np.ndarray) -> SimState:
+        """Delay compensation (rgb_warp.prediction): the world's state ``steps`` world steps after ``state``, the
+        world executing meanwhile what it would now (the plan ``applied_at(t)`` on the prior's current target, the
+        gate as it is); a plan from it starts at the predicted state's time."""
+        times = state.time + self.physics_dt * np.arange(steps)
+        return predictor.predict(state, [self.executed(recovering, applied_at(t), t, q_rl, record=False)
+                                         for t in times])
 
     def set_command_offset(self, applied: AppliedPlan | None, t: float) -> None:
         """Prior in the loop: the world's prior gets the plan's command offset at t (none from a stale plan)."""

@@ -10,6 +10,7 @@ from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rgb import AppliedPlan, RGBController
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
+from rgb_warp.prediction import StatePredictor, delay_steps
 
 REPLAN_RATE = 280.0  # [Hz] of simulated time: the paper's average planner update rate
 
@@ -49,13 +50,17 @@ class SyncRGB(RGBController):
 
     plan_delay [s]: a plan takes effect that long after the state it starts from, and the next plan starts once
     it does (one planner, as in async mode, where plans start from a state some ms old); meanwhile the world
-    executes the previous plan. The next plan warm-starts from the newest one made, as an async planner does."""
+    executes the previous plan. The next plan warm-starts from the newest one made, as an async planner does.
+    ``predictor`` (rgb_warp.prediction): each delayed plan starts from the state predicted for when it takes effect.
+    """
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
-                 warm_start: bool = True, recovery=None, plan_delay: float = 0.0):
+                 warm_start: bool = True, recovery=None, plan_delay: float = 0.0,
+                 predictor: StatePredictor | None = None):
         check_plan_delay(plan_delay)
         self.schedule = ReplanSchedule(replan_rate)
         self.plan_delay = plan_delay
+        self.predictor = predictor
         self._pending: tuple[float, AppliedPlan] | None = None  # (when it takes effect, the plan)
         super().__init__(prior, [planner], active, warm_start, recovery)
         if plan_delay >= self.horizon:
@@ -80,12 +85,17 @@ class SyncRGB(RGBController):
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
         if due:
-            plan = self.make_plan(self.planner, SimState.from_data(data), q_rl, self.prior.generation,
-                                  self.prior.current_command, self.prior.task_command,
-                                  self.snapshot_context(data.time), self.drift())
+            state = SimState.from_data(data)
+            steps = delay_steps(self.plan_delay, self.physics_dt)
+            if self.predictor is not None and steps > 0:
+                latest = self._latest
+                state = self.predicted_state(self.predictor, state, steps, recovering, lambda t: latest, q_rl)
+            plan = self.make_plan(self.planner, state, q_rl, self.prior.generation, self.prior.current_command,
+                                  self.prior.task_command, self.snapshot_context(data.time), self.drift(),
+                                  float(data.time))
             self._warm = plan.plan
-            if self.plan_delay > 0:
-                self._pending = (float(data.time) + self.plan_delay, plan)
+            if self.plan_delay > 0:  # a predicted plan's state is at the step it takes effect
+                self._pending = (state.time if self.predictor is not None else data.time + self.plan_delay, plan)
             else:
                 self._latest = plan
             self.schedule.planned(data.time)
