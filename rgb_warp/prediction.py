@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -33,15 +33,14 @@ class StatePredictor:
         self.model = model
         self.data = mujoco.MjData(model)
 
-    def predict(self, state: SimState, targets: Sequence[np.ndarray]) -> SimState:
-        """``state`` after one world step per row of ``targets`` [K, J] (the joint targets of each step)."""
-        if len(targets) == 0:
-            return state
+    def predict(self, state: SimState, steps: int, target: Callable[[int, mujoco.MjData], np.ndarray]) -> SimState:
+        """``state`` after ``steps`` world steps, step k with the joint targets ``target(k, data)`` (data: the
+        predicted state then, as the world's controller would see it). ``self.data`` holds the result after."""
         d = self.data
         d.time = state.time
         d.qpos[:], d.qvel[:], d.act[:], d.qacc_warmstart[:] = state.qpos, state.qvel, state.act, state.qacc_warmstart
-        for row in targets:
-            d.ctrl[:] = row
+        for k in range(steps):
+            d.ctrl[:] = target(k, d)
             mujoco.mj_step(self.model, d)
         predicted = SimState.from_data(d)
         predicted.validate()  # a state that blew up in the prediction must not reach the planner

@@ -5,6 +5,7 @@ of their names, no history; q_target = q_default + 0.25 clip(a, ±100); policy a
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import dataclass
@@ -178,6 +179,11 @@ class GaitClock:
             self.phase = np.mod(self.phase + step + math.pi, 2.0 * math.pi) - math.pi
         return self.phase.copy()
 
+    def copy(self) -> GaitClock:
+        twin = GaitClock()
+        twin.phase, twin._standing = self.phase.copy(), self._standing
+        return twin
+
 
 class BatchGaitClock:
     """GaitClock for E episodes on a device, each with its own command: the same float64 arithmetic (fmod as
@@ -221,3 +227,10 @@ class PriorController:
         )
         self.last_action = self.policy(obs)
         return action_to_target(self.last_action, self.q_default)[0].cpu().numpy()
+
+    def copy(self) -> PriorController:
+        """A copy that steps on without touching this one (it shares the policy; last_action is replaced, never
+        written in place)."""
+        twin = copy.copy(self)
+        twin.clock = self.clock.copy()
+        return twin

@@ -163,30 +163,30 @@ def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
 
 
 def test_delay_compensation_plans_from_the_state_the_world_reaches(setup):
-    """With a plan delay, each plan starts from the world's state predicted for the step it takes effect at: where
-    the prior kept its target over the delay, exactly the state the world reached; and it is applied from its
-    start on (staleness 0 at that step)."""
+    """With a plan delay, each plan starts from the world's state predicted for the step it takes effect at, with
+    the prior's target there: in a world without pushes exactly the state the world reaches and the target its
+    prior gives (also where the prior steps during the delay); and it is applied from its start on (staleness 0)."""
     delay, dt = 0.007, setup.world.opt.timestep
     ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
                            loop=LoopConfig(mode="sync", plan_delay=delay))
     starts = []
     plan = ctrl.planner.plan
-    ctrl.planner.plan = lambda state, *args, **kwargs: starts.append(state) or plan(state, *args, **kwargs)
+    ctrl.planner.plan = lambda state, *args, **kwargs: starts.append((state, kwargs["prior_step"])) or \
+        plan(state, *args, **kwargs)
     traj = run_episode(setup.world, ctrl, 0.2, seed=0)
-    steps = math.ceil(delay / dt - 1e-9)
-    compared = 0
-    for state in (s for s in starts if s.time <= traj.time[-1]):  # the last may take effect after the episode
+    rl = run_episode(setup.world, make_controller(setup, WALK, "rl"), 0.2, seed=0)
+    steps, decimation = math.ceil(delay / dt - 1e-9), ctrl.prior.decimation
+    straddled = 0
+    starts = [(s, g) for s, g in starts if s.time <= traj.time[-1]]  # the last may take effect after the episode
+    for state, generation in starts:
         i = int(np.flatnonzero(np.isclose(traj.time, state.time, atol=1e-9, rtol=0))[0])
-        source = i - steps  # the world's step the plan was made at
-        prior_stepped = any(k % ctrl.prior.decimation == 0 for k in range(source + 1, i))
-        if not prior_stepped:
-            np.testing.assert_array_equal(state.qpos, traj.qpos[i])
-            compared += 1
-        else:
-            assert not np.array_equal(state.qpos, traj.qpos[i])  # the prior's new target: not foreseen
-    assert compared >= len(starts) // 2 > 3
+        np.testing.assert_array_equal(state.qpos, traj.qpos[i])
+        assert generation == i // decimation + 1  # the prior's target at step i (its first step is step 0)
+        straddled += any(k % decimation == 0 for k in range(i - steps + 1, i + 1))
+    assert len(starts) > 10 and straddled > 3  # some plans saw the prior step before they took effect
     assert min(ctrl.stats.staleness) == pytest.approx(0.0, abs=1e-9)
     assert max(ctrl.stats.staleness) < delay
+    assert not np.array_equal(traj.q_des, rl.q_des)
 
 
 def test_plan_delay_is_validated(setup):

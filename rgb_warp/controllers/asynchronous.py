@@ -12,6 +12,7 @@ import torch
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.realtime import real_time_process
 from rgb_warp.controllers.rgb import AppliedPlan, RGBController
+from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
 from rgb_warp.prediction import DelayEstimate, StatePredictor, delay_steps
 
@@ -43,7 +44,8 @@ class AsyncRGB(RGBController):
         super().reset(data)
         self._cond = threading.Condition()
         self._stop = threading.Event()
-        # (sequence, recovering, state, prior target, its generation, command, task command, context, drift)
+        # (sequence, recovering, the prior's forecaster (delay compensation) or None, state, prior target, its
+        # generation, command, task command, context, drift)
         self._snapshot: tuple | None = None
         self._pending: AppliedPlan | None = None  # handed over, takes effect at its t0 (a predicted start)
         self._world_time = float(data.time)  # the world's step now (for the plans' delays)
@@ -101,27 +103,29 @@ class AsyncRGB(RGBController):
                     if (snapshot := self._next_snapshot(cond, stop)) is None:
                         break
                     plan_start = time.perf_counter()
-                    recovering, state, q_rl, *rest = snapshot
-                    start = state if predictor is None else self._predicted_start(predictor, state, q_rl, recovering)
-                    applied = self.make_plan(planner, start, q_rl, *rest, source_time=state.time)
+                    recovering, prior, state, *plan_args = snapshot
+                    start = state
+                    if predictor is not None:
+                        start, plan_args[:4] = self._predicted_start(predictor, state, plan_args[0], recovering, prior)
+                    applied = self.make_plan(planner, start, *plan_args, source_time=state.time)
                     plan_end = time.perf_counter()
                     self._hand_over(applied, cycle_start, plan_start, plan_end)
         except BaseException as exc:  # surfaced in act(): a dead planner must not go unnoticed
             self._error = exc
 
-    def _predicted_start(self, predictor: StatePredictor, state: SimState, q_rl: np.ndarray,
-                         recovering: bool) -> SimState:
+    def _predicted_start(self, predictor: StatePredictor, state: SimState, q_rl: np.ndarray, recovering: bool,
+                         prior: RLController) -> tuple[SimState, list]:
         """``state`` predicted over the recent plans' mean delay, the world meanwhile executing the plans handed
-        over so far (each from its t0 on)."""
+        over so far (each from its t0 on); and what the plan refines there: the prior's target, its generation,
+        command and task command (``prior``: the world's prior's forecaster at ``state``)."""
         with self._cond:
             steps = delay_steps(self.delay.seconds, self.physics_dt)
             plans = [p for p in (self._pending, self._latest) if p is not None]
-        if steps == 0:
-            return state
-        applied_at = lambda t: next((p for p in plans if p.plan.t0 <= t + 1e-9), None)
-        predicted = self.predicted_state(predictor, state, steps, recovering, applied_at, q_rl)
-        self.stats.predicted_delays.append(predicted.time - state.time)
-        return predicted
+        if steps > 0:
+            applied_at = lambda t: next((p for p in plans if p.plan.t0 <= t + 1e-9), None)
+            state = self.predicted_state(predictor, state, steps, recovering, applied_at, q_rl, prior)
+            self.stats.predicted_delays.append(steps * self.physics_dt)
+        return state, [prior.q_des, prior.generation, prior.current_command, prior.task_command]
 
     def _hand_over(self, applied: AppliedPlan, cycle_start: float, plan_start: float, plan_end: float) -> None:
         # where a planner's cycle goes: waiting for a newer world state, the plan (with its warm start), the rest
@@ -157,8 +161,10 @@ class AsyncRGB(RGBController):
         with self._cond:
             if offer:
                 sequence = 1 if self._snapshot is None else self._snapshot[0] + 1
-                self._snapshot = (sequence, recovering, SimState.from_data(data), q_rl.copy(), self.prior.generation,
-                                  self.prior.current_command, self.prior.task_command, context, self.drift())
+                forecaster = self.prior.forecaster() if self.predictors is not None else None
+                self._snapshot = (sequence, recovering, forecaster, SimState.from_data(data), q_rl.copy(),
+                                  self.prior.generation, self.prior.current_command, self.prior.task_command, context,
+                                  self.drift())
                 self._cond.notify()
         return self.executed(recovering, latest, data.time, q_rl)
 

@@ -196,13 +196,19 @@ class RGBController:
         return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl, record), self.gate.config.clip)
 
     def predicted_state(self, predictor: StatePredictor, state: SimState, steps: int, recovering: bool,
-                        applied_at, q_rl: np.ndarray) -> SimState:
-        """Delay compensation (rgb_warp.prediction): the world's state ``steps`` world steps after ``state``, the
-        world executing meanwhile what it would now (the plan ``applied_at(t)`` on the prior's current target, the
-        gate as it is); a plan from it starts at the predicted state's time."""
-        times = state.time + self.physics_dt * np.arange(steps)
-        return predictor.predict(state, [self.executed(recovering, applied_at(t), t, q_rl, record=False)
-                                         for t in times])
+                        applied_at, q_rl: np.ndarray, prior: RLController) -> SimState:
+        """Delay compensation (rgb_warp.prediction): the world's state ``steps`` world steps after ``state`` (whose
+        step's target ``q_rl`` the prior gave), the world executing meanwhile what it will: the plan
+        ``applied_at(t)`` on the targets of ``prior``, a forecaster (RLController.forecaster) of the world's prior
+        that acts on the predicted states, the gate as it is now. ``prior`` is left at the predicted step: its
+        target there is the one a plan from the predicted state refines."""
+        def target(k: int, data: mujoco.MjData) -> np.ndarray:
+            return self.executed(recovering, applied_at(data.time), data.time, q_rl if k == 0 else prior.act(data),
+                                 record=False)
+
+        predicted = predictor.predict(state, steps, target)
+        prior.act(predictor.data)  # the prior's step at the predicted state
+        return predicted
 
     def set_command_offset(self, applied: AppliedPlan | None, t: float) -> None:
         """Prior in the loop: the world's prior gets the plan's command offset at t (none from a stale plan)."""

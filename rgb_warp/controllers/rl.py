@@ -1,6 +1,8 @@
 """Pure RL: the policy's joint target at 50 Hz, held between policy steps."""
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -44,6 +46,13 @@ class RLController:
             self.generation += 1
         self.step_count += 1
         return self.q_des
+
+    def forecaster(self) -> RLController:
+        """A copy that acts on from this step without touching this prior (delay compensation runs it on the
+        predicted states: rgb_warp.prediction)."""
+        twin = copy.copy(self)
+        twin.prior = self.prior.copy()
+        return twin
 
     def rollout_context(self, t: float, num_policy_steps: int) -> PriorContext:
         """What a prior-in-the-loop plan starting now (just after a policy step) needs of this prior."""

@@ -85,13 +85,13 @@ class SyncRGB(RGBController):
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
         if due:
-            state = SimState.from_data(data)
+            state, prior = SimState.from_data(data), self.prior
             steps = delay_steps(self.plan_delay, self.physics_dt)
             if self.predictor is not None and steps > 0:
-                latest = self._latest
-                state = self.predicted_state(self.predictor, state, steps, recovering, lambda t: latest, q_rl)
-            plan = self.make_plan(self.planner, state, q_rl, self.prior.generation, self.prior.current_command,
-                                  self.prior.task_command, self.snapshot_context(data.time), self.drift(),
+                latest, prior = self._latest, self.prior.forecaster()
+                state = self.predicted_state(self.predictor, state, steps, recovering, lambda t: latest, q_rl, prior)
+            plan = self.make_plan(self.planner, state, prior.q_des, prior.generation, prior.current_command,
+                                  prior.task_command, self.snapshot_context(data.time), self.drift(),
                                   float(data.time))
             self._warm = plan.plan
             if self.plan_delay > 0:  # a predicted plan's state is at the step it takes effect
