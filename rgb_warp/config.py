@@ -75,13 +75,14 @@ class LoopConfig:
                             "setting); auto: async with the warp backend on a GPU, else sync")
     replan_rate: float = option(REPLAN_RATE, parse=positive(float), help="sync mode: plans per simulated s")
     planner_threads: int | str = option("auto", parse=_threads,
-                                        help="async mode: planners in their own threads (and CUDA streams); "
-                                             "auto: 2 for the Warp backend on a GPU in async mode, else 1")
+                                        help="async mode: planners in their own threads (and CUDA streams); sync "
+                                             "mode with --plan-delay: plans on their way at once; auto: 2 for the "
+                                             "Warp backend on a GPU in async mode, else 1")
     warm_start: bool = option(True, help="start a plan from the previous one while the prior's target holds")
     plan_delay: float = option(0.0, parse=float,
                                help="sync mode, episodes engine: a plan takes effect this many simulated s after "
-                                    "the state it starts from, and the next starts once it does (an async "
-                                    "planner's latency, simulated deterministically); 0: at once")
+                                    "the state it starts from, and the next starts once one of --planner-threads "
+                                    "took effect (async planners' latency, simulated deterministically); 0: at once")
     delay_compensation: bool | None = option(None, boolean=True,
                                              help="a delayed plan (async, or --plan-delay) starts from the world's "
                                                   "state predicted for when it takes effect (rgb_warp.prediction); "
@@ -108,8 +109,9 @@ class LoopConfig:
             raise ValueError("the batched engine does not simulate a plan delay: use --engine episodes")
         if self.delay_compensation not in (None, True, False):
             raise ValueError(f"delay_compensation must be None (auto), True or False, got {self.delay_compensation!r}")
-        if self.mode == "sync" and self.planner_threads not in ("auto", 1):
-            raise ValueError(f"planner_threads {self.planner_threads} needs async mode (mode is sync)")
+        if self.mode == "sync" and self.planner_threads not in ("auto", 1) and self.plan_delay == 0:
+            raise ValueError(f"planner_threads {self.planner_threads} needs async mode (mode is sync), or in sync "
+                             f"mode a plan_delay (planners whose plans are on their way at once)")
 
 
 @dataclass(frozen=True)

@@ -110,7 +110,8 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     compensate = loop.delay_compensation is not False and not config.prior_in_loop
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
-                       robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None)
+                       robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None,
+                       loop.planner_threads)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from rgb_warp.config import LoopConfig
-from rgb_warp.controllers.sync import ReplanSchedule
+from rgb_warp.controllers.sync import ReplanSchedule, SyncRGB
 from rgb_warp.factory import make_controller
 from rgb_warp.geometry import yaw_of
 from rgb_warp.loop import perturbed_start, run_episode
@@ -160,6 +160,23 @@ def test_plan_delay_applies_each_plan_that_long_after_its_state(setup):
     assert np.diff(ctrl.stats.plan_times).min() >= delay - 1e-9  # one planner: back to back at most
     assert len(ctrl.stats.plan_times) < len(runs[0.0][0].stats.plan_times)
     assert not np.array_equal(traj.q_des, runs[0.0][1].q_des)
+
+
+def test_plan_delay_with_two_planners_keeps_two_plans_on_their_way(setup):
+    delay, counts = 0.006, {}
+    for planners in (1, 2):
+        ctrl = make_controller(setup, WALK, "rgb", MPPIConfig(num_samples=4), backend="mujoco",
+                               loop=LoopConfig(mode="sync", plan_delay=delay, planner_threads=planners,
+                                               delay_compensation=False))
+        run_episode(setup.world, ctrl, 0.1, seed=0)
+        counts[planners] = len(ctrl.stats.plan_times)
+        assert min(ctrl.stats.staleness) >= delay - 1e-9
+    starts = np.array(ctrl.stats.plan_times)
+    assert (np.diff(starts) < delay - 1e-9).any()  # a plan started while the one before was on its way
+    assert (starts[2:] - starts[:-2]).min() >= delay - 1e-9  # never three at once
+    assert counts[2] > counts[1]
+    with pytest.raises(ValueError, match="planners .plans on their way at once. must be 1"):
+        SyncRGB(ctrl.prior, ctrl.planner, True, planners=2)  # no delay: nothing is on its way
 
 
 def test_delay_compensation_plans_from_the_state_the_world_reaches(setup):

@@ -48,20 +48,25 @@ class SyncRGB(RGBController):
     """Plans every 1/replan_rate s of simulated time from the world's current state (prior in the loop: at the
     first of the prior's steps due).
 
-    plan_delay [s]: a plan takes effect that long after the state it starts from, and the next plan starts once
-    it does (one planner, as in async mode, where plans start from a state some ms old); meanwhile the world
-    executes the previous plan. The next plan warm-starts from the newest one made, as an async planner does.
+    plan_delay [s]: a plan takes effect that long after the state it starts from (as in async mode, where plans
+    start from a state some ms old); meanwhile the world executes the previous plan. ``planners`` plans are on
+    their way at most (async mode's planner threads): the next starts once one of them took effect. Each plan
+    warm-starts from the newest one that took effect, as an async planner's from the newest handed over.
     ``predictor`` (rgb_warp.prediction): each delayed plan starts from the state predicted for when it takes effect.
     """
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
                  warm_start: bool = True, recovery=None, plan_delay: float = 0.0,
-                 predictor: StatePredictor | None = None):
+                 predictor: StatePredictor | None = None, planners: int = 1):
         check_plan_delay(plan_delay)
+        if not (isinstance(planners, int) and planners >= 1) or (planners > 1 and plan_delay == 0):
+            raise ValueError(f"planners (plans on their way at once) must be 1, or >= 1 with a plan_delay > 0; got "
+                             f"{planners!r} with plan_delay {plan_delay}")
         self.schedule = ReplanSchedule(replan_rate)
         self.plan_delay = plan_delay
         self.predictor = predictor
-        self._pending: tuple[float, AppliedPlan] | None = None  # (when it takes effect, the plan)
+        self.planners_in_flight = planners
+        self._pending: list[tuple[float, AppliedPlan]] = []  # (when it takes effect, the plan), oldest first
         super().__init__(prior, [planner], active, warm_start, recovery)
         if plan_delay >= self.horizon:
             raise ValueError(f"plan_delay {plan_delay} s is not shorter than the planner's horizon {self.horizon} s: "
@@ -70,7 +75,7 @@ class SyncRGB(RGBController):
     def reset(self, data: mujoco.MjData) -> None:
         super().reset(data)
         self.schedule.reset(float(data.time))
-        self._pending = None
+        self._pending = []
 
     def act(self, data: mujoco.MjData) -> np.ndarray:
         recovering = self.recovering(data)
@@ -78,25 +83,29 @@ class SyncRGB(RGBController):
         q_rl = self.prior.act(data)
         if not self.active:
             return q_rl
-        if self._pending is not None and data.time + 1e-9 >= self._pending[0]:
-            self._latest, self._pending = self._pending[1], None
-        # one planner: while a plan is on its way (plan_delay) the next waits
-        due = self._pending is None and (self._latest is None or self.schedule.due(data.time))
+        while self._pending and data.time + 1e-9 >= self._pending[0][0]:
+            self._latest = self._pending.pop(0)[1]
+            self._warm = self._latest.plan
+        # while all planners' plans are on their way (plan_delay) the next waits
+        first = self._latest is None and not self._pending
+        due = len(self._pending) < self.planners_in_flight and (first or self.schedule.due(data.time))
         if self.prior_in_loop and not self.prior.stepped:
             due = False  # prior in the loop: plans start at the prior's steps (at most replan_rate per s)
         if due:
             state, prior = SimState.from_data(data), self.prior
             steps = delay_steps(self.plan_delay, self.physics_dt)
             if self.predictor is not None and steps > 0:
-                latest, prior = self._latest, self.prior.forecaster()
-                state = self.predicted_state(self.predictor, state, steps, recovering, lambda t: latest, q_rl, prior)
+                prior, plans = self.prior.forecaster(), [self._latest, *(p for _, p in self._pending)]
+                applied_at = lambda t: next((p for p in reversed(plans) if p is not None and p.plan.t0 <= t + 1e-9),
+                                            None)
+                state = self.predicted_state(self.predictor, state, steps, recovering, applied_at, q_rl, prior)
             plan = self.make_plan(self.planner, state, prior.q_des, prior.generation, prior.current_command,
                                   prior.task_command, self.snapshot_context(data.time), self.drift(),
                                   float(data.time))
-            self._warm = plan.plan
             if self.plan_delay > 0:  # a predicted plan's state is at the step it takes effect
-                self._pending = (state.time if self.predictor is not None else data.time + self.plan_delay, plan)
+                self._pending.append((state.time if self.predictor is not None else data.time + self.plan_delay,
+                                      plan))
             else:
-                self._latest = plan
+                self._latest, self._warm = plan, plan.plan
             self.schedule.planned(data.time)
         return self.executed(recovering, self._latest, data.time, q_rl)
