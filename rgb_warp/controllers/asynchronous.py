@@ -11,7 +11,7 @@ import torch
 
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.realtime import real_time_process
-from rgb_warp.controllers.rgb import AppliedPlan, RGBController
+from rgb_warp.controllers.rgb import AppliedPlan, RGBController, in_effect
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
 from rgb_warp.prediction import DelayEstimate, StatePredictor, delay_steps
@@ -120,10 +120,10 @@ class AsyncRGB(RGBController):
         command and task command (``prior``: the world's prior's forecaster at ``state``)."""
         with self._cond:
             steps = delay_steps(self.delay.seconds, self.physics_dt)
-            plans = [p for p in (self._pending, self._latest) if p is not None]
-        if steps > 0:
-            applied_at = lambda t: next((p for p in plans if p.plan.t0 <= t + 1e-9), None)
-            state = self.predicted_state(predictor, state, steps, recovering, applied_at, q_rl, prior)
+            plans = [self._pending, self._latest]
+        if steps > 0:  # (a latest plan that took effect after this state: the prior alone until it did)
+            state = self.predicted_state(predictor, state, steps, recovering, lambda t: in_effect(plans, t), q_rl,
+                                         prior)
             self.stats.predicted_delays.append(steps * self.physics_dt)
         return state, [prior.q_des, prior.generation, prior.current_command, prior.task_command]
 

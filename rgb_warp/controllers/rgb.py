@@ -47,6 +47,11 @@ class AppliedPlan:
     source_time: float  # the world state's time it was planned from (plan.t0 is later where that was predicted)
 
 
+def in_effect(plans, t: float) -> AppliedPlan | None:
+    """The newest of ``plans`` (newest first; None skipped) that has started by t: what the world executes then."""
+    return next((p for p in plans if p is not None and p.plan.t0 <= t + 1e-9), None)
+
+
 class RGBController:
     """RGB: the prior's target (50 Hz) is the mean of knot-MPPI, refined from the world's state.
 

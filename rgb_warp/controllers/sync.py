@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from rgb_warp.backends.base import SimState
-from rgb_warp.controllers.rgb import AppliedPlan, RGBController
+from rgb_warp.controllers.rgb import AppliedPlan, RGBController, in_effect
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
 from rgb_warp.prediction import StatePredictor, delay_steps
@@ -95,10 +95,9 @@ class SyncRGB(RGBController):
             state, prior = SimState.from_data(data), self.prior
             steps = delay_steps(self.plan_delay, self.physics_dt)
             if self.predictor is not None and steps > 0:
-                prior, plans = self.prior.forecaster(), [self._latest, *(p for _, p in self._pending)]
-                applied_at = lambda t: next((p for p in reversed(plans) if p is not None and p.plan.t0 <= t + 1e-9),
-                                            None)
-                state = self.predicted_state(self.predictor, state, steps, recovering, applied_at, q_rl, prior)
+                prior, plans = self.prior.forecaster(), [*(p for _, p in reversed(self._pending)), self._latest]
+                state = self.predicted_state(self.predictor, state, steps, recovering, lambda t: in_effect(plans, t),
+                                             q_rl, prior)
             plan = self.make_plan(self.planner, state, prior.q_des, prior.generation, prior.current_command,
                                   prior.task_command, self.snapshot_context(data.time), self.drift(),
                                   float(data.time))
