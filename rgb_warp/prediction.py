@@ -4,9 +4,10 @@ A planner that needs d seconds plans from a state d old by the time its plan is 
 with two planner threads: ~7 ms of a 20 ms horizon), and the world has moved on under the previous plan meanwhile.
 Simulated in sync mode with --plan-delay, that delay alone took the paper's walk from 0.0228 to 0.0289 m lateral
 RMSE and the squat from 0.0021 to 0.0087 m. So the plan starts instead from the state now stepped d further on the
-world's model with the targets the world executes in the meantime (the previous plan's, on the prior's current
-target): the prediction is exact where the model is the world's and nothing unforeseen (a push, the prior's next
-target) happens in those few steps.
+world's model with the targets the world executes in the meantime: the plans handed over so far, on the targets of
+a copy of the world's prior that acts on the predicted states (RLController.forecaster). The prediction is exact
+where nothing unforeseen (a push) happens in those few steps. Measured (CPU sync, 6 ms, two plans in flight):
+walk 0.0272 -> 0.0259 m, heading 0.094 -> 0.074 deg, squat 0.0042 -> 0.0031 m.
 """
 from __future__ import annotations
 
