@@ -103,11 +103,9 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
         return prior
     backend = resolve_backend(backend)
     loop = resolve_loop(loop or LoopConfig(), backend)
-    if loop.delay_compensation and config.prior_in_loop:
-        raise ValueError("delay compensation is not built for the prior-in-the-loop mode (its plans start at the "
-                         "prior's steps): use --no-delay-compensation")
-    # delay compensation: on unless switched off, or the prior is in the loop (rgb_warp.prediction)
-    compensate = loop.delay_compensation is not False and not config.prior_in_loop
+    # delay compensation (rgb_warp.prediction): by default on unless the prior is in the loop, where the controller
+    # refuses it
+    compensate = loop.delay_compensation if loop.delay_compensation is not None else not config.prior_in_loop
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
                        robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None,

@@ -34,9 +34,7 @@ class AsyncRGB(RGBController):
         super().__init__(prior, planners, active, warm_start, recovery)
         if predictors is not None and len(predictors) != len(planners):
             raise ValueError(f"{len(predictors)} state predictors for {len(planners)} planners: one each")
-        if predictors is not None and self.prior_in_loop:
-            raise ValueError("delay compensation is not built for the prior-in-the-loop mode (its plans start at "
-                             "the prior's steps)")
+        self.check_prediction(predictors is not None)
         self.predictors = predictors
 
     def reset(self, data: mujoco.MjData) -> None:

@@ -87,6 +87,12 @@ class RGBController:
         self._latest: AppliedPlan | None = None
         self._warm: Plan | None = None  # the plan the next warm start shifts
 
+    def check_prediction(self, predicting: bool) -> None:
+        """Delay compensation (rgb_warp.prediction) needs plans that may start at any step."""
+        if predicting and self.prior_in_loop:
+            raise ValueError("delay compensation is not built for the prior-in-the-loop mode (its plans start at "
+                             "the prior's steps): use --no-delay-compensation")
+
     @property
     def planner(self) -> KnotMPPI:
         return self.planners[0]

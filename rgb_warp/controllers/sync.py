@@ -68,6 +68,7 @@ class SyncRGB(RGBController):
         self.planners_in_flight = planners
         self._pending: list[tuple[float, AppliedPlan]] = []  # (when it takes effect, the plan), oldest first
         super().__init__(prior, [planner], active, warm_start, recovery)
+        self.check_prediction(predictor is not None)
         if plan_delay >= self.horizon:
             raise ValueError(f"plan_delay {plan_delay} s is not shorter than the planner's horizon {self.horizon} s: "
                              f"every plan would take effect too old to apply")
