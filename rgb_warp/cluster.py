@@ -11,7 +11,16 @@ from __future__ import annotations
 
 import os
 
-from rgb_warp.suite import BatchJob, Case, EpisodeJob, batch_jobs, episode_jobs
+from rgb_warp.suite import (
+    SYNC,
+    BatchJob,
+    Case,
+    EpisodeJob,
+    batch_jobs,
+    check_suite_loop,
+    episode_jobs,
+    single_episode_jobs,
+)
 
 
 def _run(job: EpisodeJob | BatchJob) -> list[dict]:
@@ -26,9 +35,10 @@ def _run(job: EpisodeJob | BatchJob) -> list[dict]:
 def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", address: str | None = None,
                   gpus_per_episode: float = 0.0, cpus_per_episode: float = 1.0, progress=None,
                   engine: str = "episodes", batch_size: int = 64, robustness=None,
-                  done=frozenset()) -> list[dict]:
+                  done=frozenset(), loop=SYNC) -> list[dict]:
     """Every case with pure RL and with RGB (less the episodes in ``done``), as Ray tasks (an episode each, or
-    with engine 'batched' a batch each); results in the order of run_suite's."""
+    with engine 'batched' a batch each); results in the order of run_suite's. ``loop``: as run_suite's."""
+    check_suite_loop(loop, engine)
     try:
         import ray
     except ImportError as exc:
@@ -46,7 +56,7 @@ def run_suite_ray(cases: list[Case], planner_config, backend: str = "mujoco", ad
     if engine == "batched":
         jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
     else:
-        jobs = [EpisodeJob(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
+        jobs = single_episode_jobs(cases, planner_config, backend, robustness, done, loop)
     # the prior alone runs on the CPU (episodes engine): no GPU share for it; a batch of RL worlds may use one
     gpu_free = engine != "batched" or backend != "warp"
     index = {(task.options(num_gpus=0) if job.kind == "rl" and gpu_free else task).remote(job): k

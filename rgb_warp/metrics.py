@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb_warp.controllers import AsyncRGB, RGBController
+from rgb_warp.controllers import AsyncRGB, RGBController, SyncRGB
 from rgb_warp.geometry import yaw_of
 from rgb_warp.loop import Trajectory
 from rgb_warp.prior import POLICY_DT
@@ -154,6 +154,9 @@ def planner_metrics(controller) -> dict:
             **_cycle_metrics(s.planner_cycles),
             "superseded_plans": s.superseded_plans,
         }
+    elif isinstance(controller, SyncRGB) and controller.plan_delay > 0:  # the simulated delay of --plan-delay
+        extra = {"plan_delay_ms": controller.plan_delay * 1e3, "delay_compensated": controller.predictor is not None,
+                 "planner_threads": controller.planners_in_flight}
     return {
         **extra,
         "plans": planner.plans,

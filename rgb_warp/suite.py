@@ -117,6 +117,17 @@ def _setup(prior: str):
     return _SETUPS[prior]
 
 
+SYNC = LoopConfig(mode="sync")
+
+
+def check_suite_loop(loop: LoopConfig, engine: str) -> None:
+    """A suite runs in sync mode (deterministic); a plan delay only episode by episode."""
+    if loop.mode != "sync":
+        raise ValueError(f"a suite runs in sync mode (a plan_delay simulates async planners), got mode {loop.mode!r}")
+    if engine == "batched" and loop.plan_delay > 0:
+        raise ValueError("the batched engine does not simulate a plan delay: use engine 'episodes'")
+
+
 @dataclass(frozen=True)
 class EpisodeJob:
     """One episode of a suite (engine 'episodes'): picklable, for worker processes and Ray tasks."""
@@ -126,12 +137,13 @@ class EpisodeJob:
     planner_config: MPPIConfig
     backend: str = "mujoco"
     robustness: RobustnessConfig | None = None
+    loop: LoopConfig = SYNC  # sync mode; a plan_delay simulates async planners' latency
 
     def run(self) -> dict:
         """The episode in sync mode: the metrics dict of run_warp.py."""
         case, setup = self.case, _setup(self.case.prior)
         controller = make_controller(setup, case.task, self.kind, replace(self.planner_config, seed=case.seed),
-                                     self.backend, LoopConfig(mode="sync"), self.robustness)
+                                     self.backend, self.loop, self.robustness)
         try:
             traj = run_task(setup.world, controller, case.task, seed=case.seed)
         finally:
@@ -182,18 +194,28 @@ def episode_jobs(cases: list[Case], done=frozenset()) -> list[tuple[Case, str]]:
     return [(case, kind) for case in cases for kind in KINDS if run_key(case, kind) not in done]
 
 
+def single_episode_jobs(cases: list[Case], planner_config, backend: str = "mujoco", robustness=None,
+                        done=frozenset(), loop: LoopConfig = SYNC) -> list[EpisodeJob]:
+    """The suite's episodes (``episode_jobs``) as jobs of the episodes engine."""
+    return [EpisodeJob(case, kind, planner_config, backend, robustness, loop)
+            for case, kind in episode_jobs(cases, done)]
+
+
 def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
-              engine: str = "episodes", batch_size: int = 64, robustness=None, done=frozenset()) -> list:
+              engine: str = "episodes", batch_size: int = 64, robustness=None, done=frozenset(),
+              loop: LoopConfig = SYNC) -> list:
     """Every case with pure RL and with RGB (less the episodes in ``done``, see episode_jobs); returns the
     metrics of the episodes run. engine 'batched': the cases that can share a batch (prior, duration, cost
-    structure) run batch_size at a time (rgb_warp.batched)."""
+    structure) run batch_size at a time (rgb_warp.batched). ``loop``: sync mode, e.g. with a plan_delay
+    (episodes engine only)."""
     if engine not in ENGINES:
         raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
+    check_suite_loop(loop, engine)
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
         return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done)
-    jobs = [EpisodeJob(case, kind, planner_config, backend, robustness) for case, kind in episode_jobs(cases, done)]
+    jobs = single_episode_jobs(cases, planner_config, backend, robustness, done, loop)
     if workers <= 1:
         results = []
         for job in jobs:

@@ -17,7 +17,7 @@ from dataclasses import asdict, replace
 from datetime import datetime
 from pathlib import Path
 
-from rgb_warp.config import parse_cost_param
+from rgb_warp.config import LoopConfig, parse_cost_param
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.options import add_arguments, from_args, positive
 from rgb_warp.robustness import RobustnessConfig
@@ -25,6 +25,7 @@ from rgb_warp.suite import (
     ENGINES,
     KINDS,
     SUITES,
+    SYNC,
     heat_map,
     markdown_table,
     record_key,
@@ -60,17 +61,31 @@ def main(argv=None) -> int:
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
     cluster.add_argument("--gpus-per-episode", type=float, default=None,
                          help="GPU share of an episode (default: 1 with --backend warp, else 0)")
+    delay = p.add_argument_group("a plan delay: async planners' latency, simulated in sync mode (episodes engine)")
+    delay.add_argument("--plan-delay", type=float, default=0.0,
+                       help="[s] each plan takes effect this long after the state it starts from (the async loop on "
+                            "an H200 measured ~7 ms); 0: at once")
+    delay.add_argument("--planner-threads", type=positive(int),
+                       help="with --plan-delay: plans on their way at once (default 1)")
+    delay.add_argument("--delay-compensation", action=argparse.BooleanOptionalAction, default=None,
+                       help="a delayed plan starts from the state predicted for when it takes effect (default: on, "
+                            "but not with --prior-in-loop)")
     add_arguments(p.add_argument_group("planner"), MPPIConfig, "planner.")
     add_arguments(p, RobustnessConfig, "robustness.")  # groups: recovery, guidance
     args = p.parse_args(argv)
     try:
         planner = from_args(MPPIConfig, args, "planner.")
         robustness = from_args(RobustnessConfig, args, "robustness.")
+        loop = LoopConfig(mode="sync", plan_delay=args.plan_delay, planner_threads=args.planner_threads or "auto",
+                          delay_compensation=args.delay_compensation)
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
     engine = args.engine
     if engine == "auto":  # on the CPU too: the same episodes bit for bit, 1.7x faster at 16 (README)
-        engine = "batched" if not planner.prior_in_loop and args.workers == 1 else "episodes"
+        batchable = not planner.prior_in_loop and args.workers == 1 and loop.plan_delay == 0
+        engine = "batched" if batchable else "episodes"
+    if engine == "batched" and loop.plan_delay > 0:
+        p.error("--engine batched: a --plan-delay runs episode by episode (--engine episodes)")
     if engine == "batched" and planner.prior_in_loop:
         p.error("--engine batched: the prior-in-the-loop mode runs episode by episode (--engine episodes)")
     if engine == "batched" and args.workers > 1:
@@ -90,6 +105,8 @@ def main(argv=None) -> int:
                 "robustness": asdict(robustness), "backend": args.backend}
     if args.cost_param:  # only when given: folders written before the option resume as they are
         settings["cost_params"] = args.cost_param
+    if loop != SYNC:  # the same
+        settings["loop"] = asdict(loop)
     try:
         earlier = earlier_runs(out, settings) if args.resume else []
     except ValueError as exc:
@@ -100,7 +117,9 @@ def main(argv=None) -> int:
     done = frozenset(record_key(r) for r in kept)
     where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
         (f" (batches of {args.batch_size})" if engine == "batched" else "")
-    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}", flush=True)
+    delayed = f"; {loop}" if loop != SYNC else ""
+    print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}{delayed}",
+          flush=True)
     if args.resume:
         print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}", flush=True)
     start = time.perf_counter()
@@ -121,10 +140,11 @@ def main(argv=None) -> int:
 
             gpus = args.gpus_per_episode if args.gpus_per_episode is not None else float(args.backend == "warp")
             runs = run_suite_ray(cases, planner, args.backend, args.ray_address, gpus, progress=progress,
-                                 engine=engine, batch_size=args.batch_size, robustness=robustness, done=done)
+                                 engine=engine, batch_size=args.batch_size, robustness=robustness, done=done,
+                                 loop=loop)
         else:
             runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size,
-                             robustness, done)
+                             robustness, done, loop)
     finally:
         partial.close()
     runs = kept + runs
@@ -136,7 +156,7 @@ def main(argv=None) -> int:
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),
-                                                "robustness": asdict(robustness),
+                                                "robustness": asdict(robustness), "loop": asdict(loop),
                                                 "backend": args.backend, "engine": engine, "cells": rows,
                                                 "runs": runs}, indent=1,
                                                default=str))

@@ -158,3 +158,18 @@ def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
     assert other.returncode == 2 and "ran with other settings (planner differ)" in other.stderr
     nowhere = _evaluate("--resume")
     assert nowhere.returncode == 2 and "--resume needs --out" in nowhere.stderr
+
+
+def test_suite_simulates_a_plan_delay_episode_by_episode(tmp_path):
+    """--plan-delay runs the suite as async planners would act (episodes engine, compensated by default), records
+    the delay with each RGB episode, and is refused by the batched engine and by a resume at another delay."""
+    run = _evaluate("-N", "8", "--plan-delay", "0.004", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr[-2000:]
+    suite = json.loads((tmp_path / "suite.json").read_text())
+    assert suite["engine"] == "episodes" and suite["loop"]["plan_delay"] == 0.004
+    rgb = next(r for r in suite["runs"] if r["controller"] == "rgb")
+    assert rgb["plan_delay_ms"] == 4.0 and rgb["delay_compensated"] is True
+    other = _evaluate("-N", "8", "--plan-delay", "0.006", "--out", str(tmp_path), "--resume")
+    assert other.returncode == 2 and "ran with other settings (loop differ)" in other.stderr
+    batched = _evaluate("--engine", "batched", "--plan-delay", "0.004", "--out", str(tmp_path))
+    assert batched.returncode == 2 and "a --plan-delay runs episode by episode" in batched.stderr
