@@ -33,10 +33,13 @@ def _default(f: dataclasses.Field):
     return None
 
 
-def add_arguments(parser: argparse.ArgumentParser, cls, prefix: str = "", root=None) -> None:
-    """``root``: the parser that owns the groups (argparse groups do not nest)."""
+def add_arguments(parser: argparse.ArgumentParser, cls, prefix: str = "", root=None, only=None) -> None:
+    """``root``: the parser that owns the groups (argparse groups do not nest); ``only``: these fields' options
+    (names), the others keep their defaults in from_args."""
     root = root or parser
     for f in dataclasses.fields(cls):
+        if only is not None and f.name not in only:
+            continue
         default = _default(f)
         if dataclasses.is_dataclass(default):
             add_arguments(root.add_argument_group(f.name), type(default), prefix + f.name + ".", root)

@@ -61,23 +61,16 @@ def main(argv=None) -> int:
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
     cluster.add_argument("--gpus-per-episode", type=float, default=None,
                          help="GPU share of an episode (default: 1 with --backend warp, else 0)")
-    delay = p.add_argument_group("a plan delay: async planners' latency, simulated in sync mode (episodes engine)")
-    delay.add_argument("--plan-delay", type=float, default=0.0,
-                       help="[s] each plan takes effect this long after the state it starts from (the async loop on "
-                            "an H200 measured ~7 ms); 0: at once")
-    delay.add_argument("--planner-threads", type=positive(int),
-                       help="with --plan-delay: plans on their way at once (default 1)")
-    delay.add_argument("--delay-compensation", action=argparse.BooleanOptionalAction, default=None,
-                       help="a delayed plan starts from the state predicted for when it takes effect (default: on, "
-                            "but not with --prior-in-loop)")
+    add_arguments(p.add_argument_group("a plan delay: async planners' latency, simulated in sync mode (episodes "
+                                       "engine)"), LoopConfig, "loop.",
+                  only=("plan_delay", "planner_threads", "delay_compensation"))
     add_arguments(p.add_argument_group("planner"), MPPIConfig, "planner.")
     add_arguments(p, RobustnessConfig, "robustness.")  # groups: recovery, guidance
     args = p.parse_args(argv)
     try:
         planner = from_args(MPPIConfig, args, "planner.")
         robustness = from_args(RobustnessConfig, args, "robustness.")
-        loop = LoopConfig(mode="sync", plan_delay=args.plan_delay, planner_threads=args.planner_threads or "auto",
-                          delay_compensation=args.delay_compensation)
+        loop = replace(from_args(LoopConfig, args, "loop."), mode="sync")
     except ValueError as exc:
         p.error(f"invalid option: {exc}")
     engine = args.engine
