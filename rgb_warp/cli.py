@@ -228,7 +228,9 @@ def main(argv=None) -> int:
     print(f"backend {run.backend}, mode {run.loop.mode}, engine {run.loop.engine}, policy {run.policy}, "
           f"seeds {list(run.seeds)}, "
           f"N {p.num_samples}, horizon {p.horizon} s, knots {p.num_knots}, sigma {p.sigma}"
-          + (f" (legs {p.leg_sigma})" if p.leg_sigma is not None else "") + f", lambda {p.temperature}"
+          + (f" (legs {p.leg_sigma})" if p.leg_sigma is not None else "")
+          + (f" (legs {p.walk_leg_sigma} while walking)" if p.walk_leg_sigma is not None else "")
+          + f", lambda {p.temperature}"
           + (f", {run.loop.planner_threads} planner threads" if run.loop.mode == "async" else ""))
     print(f"planner model: {run.model.options()}")
     results = {"config": asdict(run), "planner_model": str(run.model.options()), "runs": [], "summary": {},

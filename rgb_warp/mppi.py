@@ -12,8 +12,8 @@ import torch
 from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
-from rgb_warp.options import fraction, is_number, nonnegative, option, positive
-from rgb_warp.prior import POLICY_DT
+from rgb_warp.options import fraction, is_number, nonnegative, option, positive, positive_or_none
+from rgb_warp.prior import POLICY_DT, STAND_THRESHOLD
 from rgb_warp.rollout_prior import (
     COMMAND_CHANNELS,
     PriorContext,
@@ -52,6 +52,13 @@ class MPPIConfig:
     leg_sigma: float | None = option(None, parse=positive(float),
                                      help="[rad] knot noise std of the sampled leg joints (hip, knee, ankle) "
                                           "instead of sigma; unset: sigma")
+    # the legs' noise while the task commands a walk (an option): at 0.2 rad it left FastSAC's walking gait fragile to
+    # a push from behind (slow walk, 40 N s at mid-stride: 2 of 5 survived, the prior alone from the push on 0 of 5,
+    # pure RL 5 of 5; at 0.1: 5 of 5), but PPO's walks lost the survival after 40 N s pushes that the planner's leg
+    # noise gave them (full grid: cells where RGB survives less often than RL 8 vs 5); standing the legs keep sigma
+    walk_leg_sigma: float | None = option(None, parse=positive_or_none,
+                                          help="[rad] knot noise std of the sampled leg joints while the task's "
+                                               "command is a walk (not standing); none: as standing")
     # mirrored: +-e pairs (antithetic), which leave no random jitter on the executed targets in directions the
     # costs do not see (measured: the walk keeps the prior's speed); independent: the paper's
     noise: str = option("mirrored", choices=NOISE_KINDS, help="knot noise: +-e pairs (mirrored) or independent")
@@ -101,6 +108,10 @@ class MPPIConfig:
             raise ValueError(f"sigma must be > 0 (scalar or per joint), got {self.sigma}")
         if self.leg_sigma is not None and not (is_number(self.leg_sigma) and 0 < self.leg_sigma < math.inf):
             raise ValueError(f"leg_sigma must be a finite number > 0 (or None: sigma), got {self.leg_sigma!r}")
+        if self.walk_leg_sigma is not None and not (is_number(self.walk_leg_sigma)
+                                                    and 0 < self.walk_leg_sigma < math.inf):
+            raise ValueError(f"walk_leg_sigma must be a finite number > 0 (or None: as standing), got "
+                             f"{self.walk_leg_sigma!r}")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
         if self.noise not in NOISE_KINDS:
@@ -312,10 +323,15 @@ class KnotMPPI:
         D = J + COMMAND_CHANNELS if config.prior_in_loop else J
         sigma = torch.zeros(D, device=self.device)
         sigma[sampled] = torch.as_tensor(config.sigma, dtype=torch.float32, device=self.device).expand(len(sampled))
+        legs = [i for i in sampled.tolist() if _is_leg(joint_names[i])]
         if config.leg_sigma is not None:
-            legs = [i for i in sampled.tolist() if _is_leg(joint_names[i])]
             sigma[legs] = config.leg_sigma
         sigma[J:] = config.command_sigma
+        # while walking the default sampler's leg noise is scaled to walk_leg_sigma (a custom sampler keeps its own)
+        self._walk_noise = None
+        if sampler is None and config.walk_leg_sigma is not None and legs:
+            self._walk_noise = torch.ones(D, device=self.device)
+            self._walk_noise[legs] = config.walk_leg_sigma / sigma[legs]
         carried = [i for i, n in enumerate(joint_names)
                    if config.carry_joints == "all" or _is_leg(n) == (config.carry_joints == "legs")]
         share = torch.zeros(D)  # per knot channel: config.carry or 0; on the host for the host's plans, and here
@@ -339,9 +355,9 @@ class KnotMPPI:
         step_times = torch.arange(self.horizon_steps, dtype=torch.float64, device=self.device) * backend.timestep
         self.W = spline.interpolation_matrix(self.knot_times, step_times, config.interpolation).float()
         H = config.num_knots
-        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command | drift (| the
-        # rollouts' prior context)], each [E, .]
-        self._sizes = (E * H * D, E * H * D, E * 3, E * 2)
+        # per-plan inputs, one device buffer filled by one copy: [mean knots | prior knots | command | drift | the
+        # task's command | recently pushed (| the rollouts' prior context)], each [E, .]
+        self._sizes = (E * H * D, E * H * D, E * 3, E * 2, E * 3, E)
         self.rollout_prior = rollout_prior
         if config.prior_in_loop != (rollout_prior is not None):
             raise ValueError("MPPIConfig.prior_in_loop needs a RolloutPrior (and a RolloutPrior needs prior_in_loop)")
@@ -364,6 +380,19 @@ class KnotMPPI:
         self._capture_wanted = capture_plan
         self._host_buffer = self._copied = None
         self.graph_mode = backend.graph_mode  # "plan" once the whole iteration is captured
+
+    def noise_factors(self, task_command: torch.Tensor, pushed: torch.Tensor | None = None) -> torch.Tensor | None:
+        """[E, D] the factor on each episode's sampled noise: walk_leg_sigma / the legs' sigma on the legs where
+        the task's command [E, 3] is a walk (the gait clock's rule: a speed or turn rate of at least
+        STAND_THRESHOLD) and the robot is not ``pushed`` [E] bool, else 1; None where the rule is off.
+        Branch-free on the device."""
+        if self._walk_noise is None:
+            return None
+        walking = (torch.hypot(task_command[:, 0], task_command[:, 1]) >= STAND_THRESHOLD) \
+            | (task_command[:, 2].abs() >= STAND_THRESHOLD)
+        if pushed is not None:
+            walking = walking & ~pushed
+        return torch.where(walking[:, None], self._walk_noise, torch.ones_like(self._walk_noise))
 
     def carried_mean(self, prior_knots: torch.Tensor, correction: torch.Tensor,
                      task_command) -> torch.Tensor:
@@ -396,11 +425,13 @@ class KnotMPPI:
 
     def plan(self, state: SimState, mean_knots: torch.Tensor, prior_knots: torch.Tensor | None = None,
              command=(0.0, 0.0, 0.0), prior_step: int = 0, prior_context: PriorContext | None = None,
-             drift=(0.0, 0.0)) -> Plan:
+             drift=(0.0, 0.0), task_command=None, pushed: bool = False) -> Plan:
         """Refine ``mean_knots`` [H, D] from ``state`` (D: the joints; prior in the loop, 3 command offsets
         after them); ``prior_knots`` (default: the mean) are the prior's
         un-refined knots, ``command`` the prior's (vx, vy, wz), ``drift`` the pelvis' recent average world-frame
-        (vx, vy) (all three for the cost context); ``prior_context``:
+        (vx, vy) (all three for the cost context); ``task_command`` the task's before the guidance (default:
+        ``command``; whether the robot walks) and ``pushed`` (whether it recovers from a push: RecoveryGate.pushed)
+        set the legs' noise (MPPIConfig.walk_leg_sigma); ``prior_context``:
         the world's prior at ``state`` (prior-in-the-loop mode only; the plan must start at a policy step).
 
         Branch-free on the device: a diverged rollout gets infinite cost and zero weight; if all diverge,
@@ -416,8 +447,13 @@ class KnotMPPI:
         drift = torch.as_tensor(drift, dtype=torch.float32)
         if drift.shape != (2,):  # the input buffer's slot: a wrong size would fail in the copy, far from here
             raise ValueError(f"drift must be the pelvis' world-frame (vx, vy), shape (2,); got {tuple(drift.shape)}")
-        inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), torch.as_tensor(command, dtype=torch.float32),
-                  drift]
+        command = torch.as_tensor(command, dtype=torch.float32)
+        task_command = command if task_command is None else torch.as_tensor(task_command, dtype=torch.float32)
+        if command.shape != (3,) or task_command.shape != (3,):
+            raise ValueError(f"command and task_command must be (vx, vy, wz), got shapes {tuple(command.shape)}, "
+                             f"{tuple(task_command.shape)}")
+        inputs = [mean_knots.reshape(-1), prior_knots.reshape(-1), command, drift, task_command,
+                  torch.tensor([float(pushed)])]
         if self.rollout_prior is not None:
             if prior_context is None:
                 raise ValueError("the prior-in-the-loop planner needs the world's prior context for each plan")
@@ -447,22 +483,29 @@ class KnotMPPI:
                     prior_knots[0, : self.num_joints].numpy(), prior_step, costs, ess, int(diverged), all_diverged)
 
     def plan_batch(self, states: StartStates, mean_knots: torch.Tensor, prior_knots: torch.Tensor,
-                   command: torch.Tensor, drift: torch.Tensor | None = None
-                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                   command: torch.Tensor, drift: torch.Tensor | None = None, task_command: torch.Tensor | None = None,
+                   pushed: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """One plan for each of the E episodes, from their states: mean and prior knots [E, H, J], commands
-        [E, 3], drifts [E, 2] (``plan``'s; None: zero) (device tensors) -> (refined knots [E, H, J], costs
+        [E, 3], drifts [E, 2], the tasks' commands [E, 3] and pushed [E] (``plan``'s; None: zero, the commands,
+        none pushed) (device tensors) -> (refined knots [E, H, J], costs
         [E, N], stats [E, 5]: ESS, diverged, overflowed, any finite, noise scale), device tensors the next plan
         overwrites. No host sync."""
         E, (H, D) = self.num_episodes, self._shape
         if tuple(mean_knots.shape) != (E, H, D) or tuple(prior_knots.shape) != (E, H, D) \
-                or tuple(command.shape) != (E, 3) or (drift is not None and tuple(drift.shape) != (E, 2)):
+                or tuple(command.shape) != (E, 3) or (drift is not None and tuple(drift.shape) != (E, 2)) \
+                or (task_command is not None and tuple(task_command.shape) != (E, 3)) \
+                or (pushed is not None and tuple(pushed.shape) != (E,)):
             raise ValueError(f"plan_batch got knots {tuple(mean_knots.shape)}, {tuple(prior_knots.shape)}, "
                              f"commands {tuple(command.shape)} and drifts "
-                             f"{None if drift is None else tuple(drift.shape)}; expected ({E}, {H}, {D}), ({E}, 3) "
-                             f"and ({E}, 2)")
+                             f"{None if drift is None else tuple(drift.shape)}, task commands "
+                             f"{None if task_command is None else tuple(task_command.shape)}, pushed "
+                             f"{None if pushed is None else tuple(pushed.shape)}; expected ({E}, {H}, {D}), ({E}, 3), "
+                             f"({E}, 2), ({E}, 3) and ({E},)")
         drift = command.new_zeros(E, 2) if drift is None else drift
-        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), command.reshape(-1), drift.reshape(-1)],
-                  out=self._inputs)
+        task_command = command if task_command is None else task_command
+        pushed = command.new_zeros(E) if pushed is None else pushed.to(command.dtype)
+        torch.cat([mean_knots.reshape(-1), prior_knots.reshape(-1), command.reshape(-1), drift.reshape(-1),
+                   task_command.reshape(-1), pushed], out=self._inputs)
         self.backend.load_states(states)
         return self._run()
 
@@ -503,15 +546,19 @@ class KnotMPPI:
         costs [E, N], stats [E, 5]: ESS, diverged, overflowed, any finite, the sampler's noise scale).
         ``run(targets [E * N, T, J])`` rolls out from the loaded states."""
         E, N = self.num_episodes, self.config.num_samples
-        mean_flat, prior_flat, command, drift, *context = torch.split(self._inputs, self._sizes)
+        mean_flat, prior_flat, command, drift, task_command, pushed, *context = torch.split(self._inputs,
+                                                                                               self._sizes)
         base, prior = mean_flat.view(E, *self._shape), prior_flat.view(E, *self._shape)
         ctx = self._context(prior, command.view(E, 3), drift.view(E, 2))
         mean = base
         diverged = torch.zeros(E, device=self.device)
         overflowed = torch.zeros(E, device=self.device)
         any_finite = torch.ones(E, dtype=torch.bool, device=self.device)
+        noise = self.noise_factors(task_command.view(E, 3), pushed > 0)
         for _ in range(self.config.iterations):
             eps = per_episode(self.sampler, mean)  # [E, N, H, D]
+            if noise is not None:
+                eps = eps * noise[:, None, None, :]
             targets = spline.interpolate(self.clip(mean[:, None] + eps), self.W).flatten(0, 1)  # [E * N, T, D]
             if self.rollout_prior is None:
                 rollout = run(targets)

@@ -95,6 +95,11 @@ def positive(kind):
     return parse
 
 
+def positive_or_none(text: str) -> float | None:
+    """argparse type: a number > 0, or 'none' (unset)."""
+    return None if text.strip().lower() == "none" else positive(float)(text)
+
+
 def fraction(text: str) -> float:
     """argparse type: a number in [0, 1]."""
     value = float(text)

@@ -55,10 +55,15 @@ class RecoveryConfig:
     clip: float = option(math.inf, flags=("--recovery-clip",), parse=nonnegative_or_inf,
                          help="[rad] while recovering, each joint's kept correction (blend x the planner's) is at "
                               "most this; inf: no bound")
+    noise_hold: float = option(3.0, flags=("--recovery-noise-hold",), parse=nonnegative,
+                               help="[s] from a push until this long after the gate closes the walking legs' "
+                                    "noise is sigma, not --walk-leg-sigma (the planner's authority to bring the "
+                                    "robot back)")
 
     def __post_init__(self):
-        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold)) or not self.time_constant > 0:
-            raise ValueError(f"recovery speed and hold must be >= 0 and its time constant > 0, got {self}")
+        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold)) \
+                or not self.time_constant > 0:
+            raise ValueError(f"recovery speed, hold and noise hold must be >= 0 and its time constant > 0, got {self}")
         if not self.clip >= 0:
             raise ValueError(f"recovery clip must be >= 0 (inf: no bound), got {self.clip}")
         if not 0 <= self.blend <= 1:
@@ -105,6 +110,13 @@ class RecoveryGate:
             self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         return t <= self.until + 1e-9
+
+
+    def pushed(self, t: float) -> torch.Tensor | None:
+        """[E] True from a push until ``noise_hold`` s after the gate closed (None before the first update)."""
+        if self.until is None:
+            return None
+        return t <= self.until + self.config.noise_hold + 1e-9
 
 
 def blended(blend, recovering, prior, planned, clip: float = math.inf):

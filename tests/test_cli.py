@@ -68,6 +68,8 @@ def test_compare_rgb_short(tmp_path, capsys):
     (["--command", "1,0"], "vx,vy,wz"),
     (["--recovery-blend", "1.5"], "must be in [0, 1]"),
     (["--recovery-clip", "-0.1"], "must be >= 0 or inf"),
+    (["--walk-leg-sigma", "0"], "must be > 0"),
+    (["--recovery-noise-hold", "-1"], "must be >= 0"),
     (["--prior-in-loop"], "at least two policy periods"),
     (["--command-sigma", "0.3"], "needs prior_in_loop"),
     (["--prior-in-loop", "--horizon", "0.1", "--planner-dt", "0.003"], "divides the policy period"),

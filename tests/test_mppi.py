@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,6 +45,8 @@ def test_diverged_samples_get_no_weight():
         ({"leg_sigma": 0.0}, "leg_sigma"),
         ({"leg_sigma": math.nan}, "leg_sigma"),
         ({"leg_sigma": True}, "leg_sigma"),
+        ({"walk_leg_sigma": 0.0}, "walk_leg_sigma"),
+        ({"walk_leg_sigma": math.inf}, "walk_leg_sigma"),
         ({"carry": -0.1}, "carry must be a share"),
         ({"carry": 1.5}, "carry must be a share"),
         ({"carry": math.nan}, "carry must be a share"),
@@ -124,6 +127,26 @@ def test_leg_sigma_sets_the_noise_of_the_leg_joints_only():
     planner = KnotMPPI(cfg, ScriptedBackend(8, 10), ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"],
                        RANGE, SUM)
     torch.testing.assert_close(planner.sampler.sigma, torch.tensor([0.1, 0.3, 0.1]))
+
+
+def test_walking_legs_get_walk_leg_sigma_and_standing_legs_keep_sigma():
+    """The noise the rollouts see: while the task's command is a walk the legs' is walk_leg_sigma, standing (and
+    the other joints always) sigma; a batch of episodes gets each its own, and none: the rule off."""
+    joints = ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"]
+    cfg = MPPIConfig(num_samples=2048, horizon=0.02, num_knots=2, sigma=0.3, walk_leg_sigma=0.1, ess_target=0)
+    walking, standing = torch.tensor([0.5, 0.0, 0.0]), torch.zeros(3)
+    planner = KnotMPPI(cfg, ScriptedBackend(2048, 10), joints, RANGE, SUM)
+    factors = planner.noise_factors(torch.stack([walking, standing, torch.tensor([0.0, 0.0, 0.3])]))
+    torch.testing.assert_close(factors, torch.tensor([[1 / 3, 1, 1 / 3], [1, 1, 1], [1 / 3, 1, 1 / 3]]))
+    spread = {}
+    for name, task_command in (("walk", walking), ("stand", standing), ("default", None)):
+        planner.plan(STATE, torch.zeros(2, 3), command=walking, task_command=task_command)
+        spread[name] = planner.backend.seen[-1][:, 0].std(dim=0)  # [J] over the samples, first step
+    torch.testing.assert_close(spread["walk"], torch.tensor([0.1, 0.3, 0.1]), atol=0.01, rtol=0)
+    torch.testing.assert_close(spread["stand"], torch.tensor([0.3, 0.3, 0.3]), atol=0.015, rtol=0)
+    torch.testing.assert_close(spread["default"], spread["walk"], atol=0.01, rtol=0)  # no task command: the command's
+    off = KnotMPPI(replace(cfg, walk_leg_sigma=None), ScriptedBackend(2048, 10), joints, RANGE, SUM)
+    assert off.noise_factors(walking[None]) is None
 
 
 def test_mirrored_noise_comes_in_pairs_that_cancel_where_the_cost_is_symmetric():

@@ -257,7 +257,9 @@ class _Loop:
         start_event = _record_event(self.device)
         drift = self.gate.average.to(self.device, torch.float32)  # the pelvis' average velocity (gate.update's)
         knots, _, stats = self.planner.plan_batch(self.worlds.start_states(t), mean.contiguous(),
-                                                  prior_knots.contiguous(), command, drift)
+                                                  prior_knots.contiguous(), command, drift,
+                                                  task_command.to(self.device, torch.float32),
+                                                  self.gate.pushed(t).to(self.device))
         if self.device.type == "cpu":  # a CPU plan is done when it returns
             self.plan_latencies.append(time.perf_counter() - start)
         else:  # a GPU plan is timed on the GPU: a host clock here would need a sync per plan

@@ -162,7 +162,7 @@ class AsyncRGB(RGBController):
                 forecaster = self.prior.forecaster() if self.predictors is not None else None
                 self._snapshot = (sequence, recovering, forecaster, SimState.from_data(data), q_rl.copy(),
                                   self.prior.generation, self.prior.current_command, self.prior.task_command, context,
-                                  self.drift())
+                                  self.drift(), self.pushed(data.time))
                 self._cond.notify()
         return self.executed(recovering, latest, data.time, q_rl)
 

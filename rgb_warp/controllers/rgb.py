@@ -121,6 +121,11 @@ class RGBController:
         average = self.gate.average
         return np.zeros(2) if average is None else average[0].numpy().copy()
 
+    def pushed(self, t: float) -> bool:
+        """Whether the robot recovers from a push (the gate's RecoveryGate.pushed): the plans' legs keep sigma."""
+        pushed = self.gate.pushed(t)
+        return pushed is not None and bool(pushed[0])
+
     def planner_stats(self) -> PlannerStats:
         """The planners' statistics of this episode, merged."""
         merged = PlannerStats()
@@ -167,15 +172,16 @@ class RGBController:
 
     def make_plan(self, planner: KnotMPPI, state: SimState, prior_target: np.ndarray, generation: int,
                   command: np.ndarray, task_command: np.ndarray, context=None, drift=(0.0, 0.0),
-                  source_time: float | None = None) -> AppliedPlan:
+                  pushed: bool = False, source_time: float | None = None) -> AppliedPlan:
         """A plan refining the prior's target; ``command`` the prior's (guided) command the costs see,
-        ``task_command`` the task's before the guidance (carry_when 'standing'); ``source_time``: the world state's
+        ``task_command`` the task's before the guidance (carry_when 'standing', walk_leg_sigma); ``pushed``: the
+        robot recovers from a push (RGBController.pushed); ``source_time``: the world state's
         time where ``state`` is predicted from it (default: its own)."""
         prior_knots = self.nominal_knots(prior_target)
         start = time.perf_counter()
         mean = self.mean_knots(state.time, prior_knots, generation, task_command)
         plan = planner.plan(state, mean, prior_knots, command, prior_step=generation, prior_context=context,
-                            drift=drift)
+                            drift=drift, task_command=task_command, pushed=pushed)
         self.stats.plan_latencies.append(time.perf_counter() - start)
         self.stats.plan_times.append(state.time)
         return AppliedPlan(plan, plan.targets(plan.t0, self.physics_dt, self._table_steps),

@@ -101,7 +101,7 @@ class SyncRGB(RGBController):
                                              q_rl, prior)
             plan = self.make_plan(self.planner, state, prior.q_des, prior.generation, prior.current_command,
                                   prior.task_command, self.snapshot_context(data.time), self.drift(),
-                                  float(data.time))
+                                  self.pushed(data.time), source_time=float(data.time))
             if self.plan_delay > 0:  # a predicted plan's state is at the step it takes effect
                 self._pending.append((state.time if self.predictor is not None else data.time + self.plan_delay,
                                       plan))
