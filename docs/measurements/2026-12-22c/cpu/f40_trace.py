@@ -1,6 +1,6 @@
 """FastSAC slow walk pushed forward 40 N s at mid-stride after 3 s: RL and RGB every 0.1 s from 2.9 s (CPU, batched
 engine): pelvis y, yaw, heading-frame velocity, height, tilt, and whether the recovery gate is open (recomputed from
-the trajectory). Usage: python f40_trace.py [seed] [extra planner flags are not taken: edit VARIANTS]"""
+the trajectory). Usage: python f40_trace.py [seed]"""
 import sys
 
 import numpy as np
