@@ -111,7 +111,6 @@ class RecoveryGate:
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         return t <= self.until + 1e-9
 
-
     def pushed(self, t: float) -> torch.Tensor | None:
         """[E] True from a push until ``noise_hold`` s after the gate closed (None before the first update)."""
         if self.until is None:

@@ -145,6 +145,9 @@ def test_walking_legs_get_walk_leg_sigma_and_standing_legs_keep_sigma():
     torch.testing.assert_close(spread["walk"], torch.tensor([0.1, 0.3, 0.1]), atol=0.01, rtol=0)
     torch.testing.assert_close(spread["stand"], torch.tensor([0.3, 0.3, 0.3]), atol=0.015, rtol=0)
     torch.testing.assert_close(spread["default"], spread["walk"], atol=0.01, rtol=0)  # no task command: the command's
+    planner.plan(STATE, torch.zeros(2, 3), command=walking, task_command=walking, pushed=True)
+    torch.testing.assert_close(planner.backend.seen[-1][:, 0].std(dim=0), torch.tensor([0.3, 0.3, 0.3]), atol=0.015,
+                               rtol=0)  # recovering from a push: the legs get sigma back
     off = KnotMPPI(replace(cfg, walk_leg_sigma=None), ScriptedBackend(2048, 10), joints, RANGE, SUM)
     assert off.noise_factors(walking[None]) is None
 

@@ -32,6 +32,18 @@ def test_gate_yields_for_hold_after_a_velocity_jump():
     assert not flags[:, 0].any() and not flags[:20, 1].any()
     assert flags[20:35, 1].all() and not flags[40:, 1].any()
     assert not RecoveryGate(RecoveryConfig(speed=0.0), 0.01).update(0.0, qvel, qpos).any()  # 0: off
+    # pushed (the walking legs' full noise): from the push until noise_hold after the gate closed
+    held = RecoveryGate(RecoveryConfig(speed=0.9, hold=0.1, time_constant=0.5, noise_hold=0.2), dt=0.01)
+    assert held.pushed(0.0) is None  # before the first update
+    pushed = []
+    for k in range(60):
+        v = qvel.clone()
+        if 20 <= k < 25:
+            v[1, 1] = 1.5
+        held.update(k * 0.01, v, qpos)
+        pushed.append(held.pushed(k * 0.01))
+    pushed = torch.stack(pushed)
+    assert not pushed[:, 0].any() and not pushed[:20, 1].any() and pushed[20:55, 1].all() and not pushed[58:, 1].any()
     with pytest.raises(ValueError, match="time constant"):
         RecoveryConfig(time_constant=0.0)
 
