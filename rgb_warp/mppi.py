@@ -13,7 +13,7 @@ from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
 from rgb_warp.options import fraction, is_number, nonnegative, option, positive, positive_or_none
-from rgb_warp.prior import POLICY_DT, STAND_THRESHOLD
+from rgb_warp.prior import POLICY_DT, standing_mask
 from rgb_warp.rollout_prior import (
     COMMAND_CHANNELS,
     PriorContext,
@@ -383,13 +383,11 @@ class KnotMPPI:
 
     def noise_factors(self, task_command: torch.Tensor, pushed: torch.Tensor | None = None) -> torch.Tensor | None:
         """[E, D] the factor on each episode's sampled noise: walk_leg_sigma / the legs' sigma on the legs where
-        the task's command [E, 3] is a walk (the gait clock's rule: a speed or turn rate of at least
-        STAND_THRESHOLD) and the robot is not ``pushed`` [E] bool, else 1; None where the rule is off.
-        Branch-free on the device."""
+        the task's command [E, 3] is a walk (not the gait clock's standing_mask) and the robot is not ``pushed``
+        [E] bool, else 1; None where the rule is off. Branch-free on the device."""
         if self._walk_noise is None:
             return None
-        walking = (torch.hypot(task_command[:, 0], task_command[:, 1]) >= STAND_THRESHOLD) \
-            | (task_command[:, 2].abs() >= STAND_THRESHOLD)
+        walking = ~standing_mask(task_command)
         if pushed is not None:
             walking = walking & ~pushed
         return torch.where(walking[:, None], self._walk_noise, torch.ones_like(self._walk_noise))

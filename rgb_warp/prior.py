@@ -160,6 +160,11 @@ def is_standing(command) -> bool:
     return math.hypot(vx, vy) < STAND_THRESHOLD and abs(wz) < STAND_THRESHOLD
 
 
+def standing_mask(command: torch.Tensor) -> torch.Tensor:
+    """[E] bool: is_standing for each row of command [E, 3] (torch, on its device)."""
+    return (torch.hypot(command[:, 0], command[:, 1]) < STAND_THRESHOLD) & (command[:, 2].abs() < STAND_THRESHOLD)
+
+
 class GaitClock:
     """Two-foot phase [left, right]; advances 2π/50 per policy step, parks at [π, π] while standing."""
 
@@ -195,8 +200,7 @@ class BatchGaitClock:
 
     def update(self, command: torch.Tensor) -> torch.Tensor:
         """command [E, 3] float64 -> phase [E, 2] float64 after this policy step."""
-        speed, turn = torch.hypot(command[:, 0], command[:, 1]), command[:, 2].abs()
-        standing = (speed < STAND_THRESHOLD) & (turn < STAND_THRESHOLD)
+        standing = standing_mask(command)
         step = 2.0 * math.pi * POLICY_DT / GAIT_PERIOD
         advanced = torch.fmod(self.phase + step + math.pi, 2.0 * math.pi)
         advanced = torch.where(advanced < 0, advanced + 2.0 * math.pi, advanced) - math.pi
