@@ -21,6 +21,7 @@ from rgb_warp.factory import load_setup, make_controller
 from rgb_warp.loop import run_task
 from rgb_warp.metrics import episode_record
 from rgb_warp.mppi import MPPIConfig
+from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
@@ -71,15 +72,20 @@ def robust(seeds: int = 5) -> list[Case]:
     return _grid(["fastsac", "ppo"], tasks, pushes, range(seeds))
 
 
-def full(seeds: int = 5) -> list[Case]:
+def full(seeds: int = 5, phases: int = 2) -> list[Case]:
     """The GPU grid: both priors x walks at 1.0 and 0.5 m/s, lane changes of +-0.1/0.3/0.5 m, turns both ways,
-    standing, the squat x no push and pushes of 10/20/40 N s left, right, forward, backward at two gait phases."""
+    standing, the squat x no push and pushes of 10/20/40 N s left, right, forward, backward, the walks' at
+    ``phases`` evenly spaced gait phases (2: 0 and 0.5; a weakness can sit at one phase of the stride)."""
+    steps_per_period = round(GAIT_PERIOD / POLICY_DT)
+    if not 1 <= phases <= steps_per_period:
+        raise ValueError(f"phases must be 1 to {steps_per_period} (the policy steps of a gait period), got {phases}")
     walks = [_short("straight_walk", 6.0), _short("slow_walk", 6.0)]
     walks += [lane_change(d, duration=6.0) for d in (-0.5, -0.3, -0.1, 0.1, 0.3, 0.5)]
     walks += [turn(0.5), turn(-0.5)]
     still = [_short("stand", 6.0), get_task("squat")]  # the gait clock is parked: pushes at a time, not a phase
     directions = ("left", "right", "forward", "backward")
-    at_phase = [Push.impulse(3.0, i, d, phase=p) for i in (10.0, 20.0, 40.0) for d in directions for p in (0.0, 0.5)]
+    at_phase = [Push.impulse(3.0, i, d, phase=p) for i in (10.0, 20.0, 40.0) for d in directions
+                for p in (k / phases for k in range(phases))]
     at_time = [Push.impulse(3.0, i, d) for i in (10.0, 20.0, 40.0) for d in directions]
     return (_grid(["fastsac", "ppo"], walks, [None, *at_phase], range(seeds))
             + _grid(["fastsac", "ppo"], still, [None, *at_time], range(seeds)))

@@ -41,6 +41,8 @@ def main(argv=None) -> int:
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--suite", default="robust", choices=sorted(SUITES))
     p.add_argument("--seeds", type=positive(int), help="seeds per cell (default 5; the smoke suite has one)")
+    p.add_argument("--phases", type=positive(int),
+                   help="the full suite: push the walks at this many evenly spaced gait phases (default 2: 0, 0.5)")
     p.add_argument("--backend", default="mujoco", choices=["mujoco", "warp"])
     p.add_argument("--workers", type=positive(int), default=1, help="episodes in parallel processes")
     p.add_argument("--engine", default="auto", choices=["auto", *ENGINES],
@@ -85,8 +87,11 @@ def main(argv=None) -> int:
         p.error("--workers runs single episodes in processes; the batched engine runs one batch at a time")
     if args.suite == "smoke" and args.seeds is not None:
         p.error("--seeds: the smoke suite has one seed")
-    cases = SUITES[args.suite]() if args.seeds is None else SUITES[args.suite](args.seeds)
+    if args.phases is not None and args.suite != "full":
+        p.error("--phases: only the full suite pushes at gait phases")
+    sizes = {k: v for k, v in (("seeds", args.seeds), ("phases", args.phases)) if v is not None}
     try:
+        cases = SUITES[args.suite](**sizes)
         cases = with_cost_params(select(cases, args.priors, args.tasks, args.pushes), args.cost_param)
     except ValueError as exc:
         p.error(str(exc))
@@ -98,6 +103,8 @@ def main(argv=None) -> int:
                 "robustness": asdict(robustness), "backend": args.backend}
     if args.cost_param:  # only when given: folders written before the option resume as they are
         settings["cost_params"] = args.cost_param
+    if args.phases is not None:  # the same
+        settings["phases"] = args.phases
     if loop != SYNC:  # the same
         settings["loop"] = asdict(loop)
     try:

@@ -121,6 +121,10 @@ def test_suite_slices_are_checked_before_anything_runs(tmp_path):
     assert typo.returncode == 2 and "['trun_+0.50'] not in this suite" in typo.stderr and "turn_+0.50" in typo.stderr
     nothing = _evaluate("--pushes", "up", "--out", str(tmp_path), suite="full")
     assert nothing.returncode == 2 and "--pushes: ['up'] match no push label" in nothing.stderr
+    elsewhere = _evaluate("--phases", "4", "--out", str(tmp_path), suite="robust")
+    assert elsewhere.returncode == 2 and "--phases: only the full suite" in elsewhere.stderr
+    too_fine = _evaluate("--phases", "51", "--out", str(tmp_path), suite="full")
+    assert too_fine.returncode == 2 and "phases must be 1 to 50 (the policy steps of a gait period)" in too_fine.stderr
     assert not (tmp_path / "runs.jsonl").exists()
 
 

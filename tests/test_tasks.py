@@ -108,6 +108,25 @@ def test_pushes_reach_the_world_in_async_mode_too(setup):
     assert traj.base_pos[:, 1].max() > 0.1 and ctrl.planner_stats().plans > 0
 
 
+def test_full_suite_pushes_the_walks_at_evenly_spaced_gait_phases():
+    from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
+    from rgb_warp.suite import full
+
+    def walk_pushes(cases):
+        return {c.push: c.task.pushes[-1] for c in cases if c.task.name == "slow_walk" and c.push != "none"}
+
+    two = walk_pushes(full(1))
+    assert len(two) == 3 * 4 * 2 and {p.phase for p in two.values()} == {0.0, 0.5}
+    eight = walk_pushes(full(1, phases=8))
+    assert len(eight) == 3 * 4 * 8 and "forward 40 N s @ phase 0.12 after 3 s" in eight
+    forward = [p for label, p in eight.items() if label.startswith("forward 40")]
+    starts = sorted(p.start_time(POLICY_DT, GAIT_PERIOD) for p in forward)
+    assert len(set(starts)) == 8 and starts[-1] - starts[0] < GAIT_PERIOD  # one stride, a push per phase
+    assert len(full(1)) == 552 and len(full(1, phases=8)) == 552 + 2 * 10 * 3 * 4 * 6
+    with pytest.raises(ValueError, match="phases must be 1 to 50"):
+        full(1, phases=0)
+
+
 def test_lateral_error_splits_into_sway_and_drift():
     from rgb_warp.metrics import lateral_split
 
