@@ -5,7 +5,7 @@ import re
 import sys
 from collections import defaultdict
 
-from scipy.stats import fisher_exact
+from rgb_warp.suite import fewer_survive_p
 
 LINE = re.compile(r"\] (\w+) (\S+) forward 40 N s @ phase (\S+) after 3 s seed (\d+) (rl|rgb): fell (\w+)")
 survived = defaultdict(lambda: defaultdict(dict))  # (prior, task) -> phase -> (controller, seed) -> survived
@@ -25,5 +25,5 @@ for (prior, task), by_phase in survived.items():
         rl, rgb = sum(runs[("rl", s)] for s in seeds), sum(runs[("rgb", s)] for s in seeds)
         cells.append(f"{rl} / {rgb}" + ("" if len(seeds) == 16 else f" (of {len(seeds)})"))
         rl_all, rgb_all, n_all = rl_all + rl, rgb_all + rgb, n_all + len(seeds)
-    p = fisher_exact([[rgb_all, n_all - rgb_all], [rl_all, n_all - rl_all]], alternative="less").pvalue
+    p = fewer_survive_p(rgb_all, rl_all, n_all) if n_all else 1.0
     print(f"| {prior} | {task} | {' | '.join(cells)} | {rl_all} / {rgb_all} of {n_all} | {p:.2g} |")
