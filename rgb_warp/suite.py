@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import re
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -323,6 +324,42 @@ def survival_summary(rows: list[dict]) -> str:
     fewer = [r for r in rows if r["rgb_survived"] < r["rl_survived"]]
     return (f"RGB survives less often than RL in {len(fewer)} cells "
             f"({sum(r['survival_p'] < 0.05 for r in fewer)} of them with p < 0.05)")
+
+
+PHASE_IN_LABEL = re.compile(r" @ phase \S+")
+
+
+def over_the_stride(rows: list[dict]) -> list[dict]:
+    """The cells pushed at a gait phase, pooled over the phases per prior, task and push ("forward 40 N s after
+    3 s"): survival of RL and RGB over the whole stride, with the Fisher p of RGB surviving less often. A weakness
+    at one phase beside a strength at another is a shift of where in the stride a push fells; RGB surviving less
+    often over all of them is a weakness of its own. Only pushes with more than one phase in the rows."""
+    groups: dict[tuple, dict] = {}
+    for r in rows:
+        if not PHASE_IN_LABEL.search(r["push"]):
+            continue
+        push = PHASE_IN_LABEL.sub("", r["push"])
+        g = groups.setdefault((r["prior"], r["task"], push), {"prior": r["prior"], "task": r["task"], "push": push,
+                                                              "phases": 0, "episodes": 0, "rl_survived": 0,
+                                                              "rgb_survived": 0})
+        g["phases"] += 1
+        for key in ("episodes", "rl_survived", "rgb_survived"):
+            g[key] += r[key]
+    pooled = [g for g in groups.values() if g["phases"] > 1]
+    for g in pooled:
+        g["survival_p"] = fewer_survive_p(g["rgb_survived"], g["rl_survived"], g["episodes"])
+    return pooled
+
+
+def stride_table(pooled: list[dict]) -> str:
+    lines = ["| prior | task | push, all phases | phases | survived RL | survived RGB | p (fewer) |",
+             "|---|---|---|---|---|---|---|"]
+    for g in pooled:
+        n = g["episodes"]
+        p = f"{g['survival_p']:.2g}" if g["rgb_survived"] < g["rl_survived"] else ""
+        lines.append(f"| {g['prior']} | {g['task']} | {g['push']} | {g['phases']} | {g['rl_survived']}/{n} | "
+                     f"{g['rgb_survived']}/{n} | {p} |")
+    return "\n".join(lines)
 
 
 def markdown_table(rows: list[dict]) -> str:

@@ -58,18 +58,15 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     sync5) for e in batched episodes; do timeout ${SYNC5_TIMEOUT:-150} python $REPO/scripts/run_warp.py --no-progress --no-plots --mode sync --backend warp --controller rgb --task straight_walk --seed 0 1 2 3 4 --engine $e --out $OUT/sync5_$e > $OUT/sync5_$e.log 2>&1; echo "-- $e"; grep -E "lateral RMSE|heading|vx RMSE \[|mean vx|fell|wall time" $OUT/sync5_$e.log; done ;;
     pushes_batched) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite pushes --backend warp --engine batched --out $OUT/pushes_batched > $OUT/pushes_batched.log 2>&1; tail -17 $OUT/pushes_batched.log ;;
     # GRID_ARGS: more evaluate.py arguments (e.g. --seeds 16 --pushes "left 40"); GRID_NAME: the output's name
-    grid) name=${GRID_NAME:-grid_${GRID_PRIOR:-ppo}}; eval "grid_args=(${GRID_ARGS:-})"; timeout ${GRID_TIMEOUT:-450} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size 256 --priors ${GRID_PRIOR:-ppo} "${grid_args[@]}" --out $OUT/$name > $OUT/$name.log 2>&1; tail -3 $OUT/$name.log ;;
+    # GRID_PREV: a folder of a run cut short (carried), resumed into $OUT/$GRID_NAME
+    grid) name=${GRID_NAME:-grid_${GRID_PRIOR:-ppo}}; eval "grid_args=(${GRID_ARGS:-})"; resume=()
+      if [ -n "${GRID_PREV:-}" ] && [ -f $REPO/$GRID_PREV/runs.jsonl ]; then cp -r $REPO/$GRID_PREV $OUT/$name; resume=(--resume); fi
+      timeout ${GRID_TIMEOUT:-450} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size 256 --priors ${GRID_PRIOR:-ppo} "${grid_args[@]}" "${resume[@]}" --out $OUT/$name > $OUT/$name.log 2>&1; tail -3 $OUT/$name.log ;;
     cl_dt) timeout 150 python $REPO/scripts/profile_throughput.py --backends warp --planner-model fast --planner-dt ${CL_DT:-0.01} --samples 128 1024 --horizons 0.3 --knots 3 --prior-in-loop --plans 20 --warmup 2 --json $OUT/prior_in_loop_h03_dt.json > $OUT/cl_dt.log 2>&1; grep -E "^\| warp|Error" $OUT/cl_dt.log ;;
     cl_walk) timeout ${Q_TIMEOUT:-150} python $REPO/scripts/run_warp.py --no-progress --no-plots --controller rgb --mode sync --backend warp -N ${CL_N:-1024} --seed 0 1 2 --task straight_walk $CL_COMMAND ${CL_EXTRA:-} --out $OUT/q_walk > $OUT/q_walk.log 2>&1; grep -E "lateral RMSE|heading|vx RMSE \[|mean vx|fell|latency median|wall time" $OUT/q_walk.log ;;
     batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
     suite) IFS=';' read -ra variants <<< "$SUITES"; for v in "${variants[@]}"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --backend warp --engine batched --batch-size ${BATCH:-256} ${v#*:} --out $OUT/$name > $OUT/$name.log 2>&1; echo "-- $v ($(date +%T))"; tail -3 $OUT/$name.log; done ;;
     full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
-    # the full grid, resumable across calls: carry the last call's folder as results/full_prev (GRID_PREV), or
-    # GRID_NAME another out folder for a second grid in the same call
-    grid) name=${GRID_NAME:-full}; prev=$REPO/${GRID_PREV:-results/full_prev}; resume=""
-      if [ -f $prev/runs.jsonl ]; then cp -r $prev $OUT/$name; resume=--resume; fi
-      timeout ${SUITE_TIMEOUT:-560} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} ${GRID_ARGS:-} $resume --out $OUT/$name > $OUT/$name.log 2>&1
-      echo "-- $name rc $? ($(date +%T)): $(wc -l < $OUT/$name/runs.jsonl) episodes"; grep -E "resumed|RGB >=|Error" $OUT/$name.log | tail -3 ;;
     *) echo "unknown step $step" ;;
   esac
 done

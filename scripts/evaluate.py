@@ -28,9 +28,11 @@ from rgb_warp.suite import (
     SYNC,
     heat_map,
     markdown_table,
+    over_the_stride,
     record_key,
     run_key,
     run_suite,
+    stride_table,
     survival_summary,
     verdicts,
 )
@@ -153,11 +155,16 @@ def main(argv=None) -> int:
     holds = sum(r["holds"] for r in rows)
     summary = (f"RGB >= RL in {holds}/{len(rows)} cells; {survival_summary(rows)} "
                f"({time.perf_counter() - start:.0f} s wall)")
+    pooled = over_the_stride(rows)
+    if pooled:  # the walks pushed at several gait phases: survival over the whole stride as well
+        table += ("\n\nOver the stride (the cells above pooled over their gait phases):\n\n" + stride_table(pooled)
+                  + "\n\nOver the stride: " + survival_summary(pooled).replace("cells", "pushes"))
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),
                                                 "robustness": asdict(robustness), "loop": asdict(loop),
                                                 "backend": args.backend, "engine": engine, "cells": rows,
+                                                "over_the_stride": pooled,
                                                 "runs": runs}, indent=1,
                                                default=str))
     heat_map(rows, out / "suite.png")

@@ -10,7 +10,16 @@ from rgb_warp.loop import run_episode
 from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.schedules import CommandSchedule, PiecewiseLinear
-from rgb_warp.suite import fewer_survive_p, markdown_table, run_suite, smoke, survival_summary, verdicts
+from rgb_warp.suite import (
+    fewer_survive_p,
+    markdown_table,
+    over_the_stride,
+    run_suite,
+    smoke,
+    stride_table,
+    survival_summary,
+    verdicts,
+)
 from rgb_warp.tasks import Task, get_task, lane_change, turn
 
 
@@ -162,3 +171,22 @@ def test_fewer_survivals_get_a_fisher_exact_p_value():
     rows = [{"rgb_survived": 0, "rl_survived": 5, "survival_p": 1 / 252}, {"rgb_survived": 2, "rl_survived": 4,
              "survival_p": 55 / 210}, {"rgb_survived": 5, "rl_survived": 5, "survival_p": 1.0}]
     assert survival_summary(rows) == "RGB survives less often than RL in 2 cells (1 of them with p < 0.05)"
+
+
+def test_cells_pushed_at_gait_phases_pool_over_the_stride():
+    def row(push, rl, rgb, task="slow_walk"):
+        return {"prior": "ppo", "task": task, "push": push, "episodes": 16, "rl_survived": rl, "rgb_survived": rgb}
+
+    rows = [row("none", 16, 16), row("forward 40 N s @ 3 s", 16, 0, task="stand"),
+            row("forward 40 N s @ phase 0.00 after 3 s", 16, 11), row("forward 40 N s @ phase 0.50 after 3 s", 9, 16),
+            row("left 10 N s @ phase 0.00 after 3 s", 16, 16), row("left 10 N s @ phase 0.50 after 3 s", 16, 15),
+            row("left 20 N s @ phase 0.00 after 3 s", 16, 16)]  # one phase only: nothing to pool
+    pooled = over_the_stride(rows)
+    assert [(g["push"], g["phases"], g["episodes"], g["rl_survived"], g["rgb_survived"]) for g in pooled] == [
+        ("forward 40 N s after 3 s", 2, 32, 25, 27), ("left 10 N s after 3 s", 2, 32, 32, 31)]
+    assert pooled[0]["survival_p"] == pytest.approx(fewer_survive_p(27, 25, 32))  # a shift, RGB not worse overall
+    assert pooled[1]["survival_p"] == pytest.approx(0.5)
+    table = stride_table(pooled).splitlines()
+    assert table[2] == "| ppo | slow_walk | forward 40 N s after 3 s | 2 | 25/32 | 27/32 |  |"
+    assert table[3] == "| ppo | slow_walk | left 10 N s after 3 s | 2 | 32/32 | 31/32 | 0.5 |"
+    assert over_the_stride(rows[:2]) == []
