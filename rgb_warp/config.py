@@ -168,16 +168,19 @@ def parse_push(text: str) -> Push:
 
 
 def parse_cost_param(text: str):
-    """'term.param=value' with value a number or 't0:v0,t1:v1,...' (a PiecewiseLinear reference)."""
+    """'term.param=value' with value a number, none, true/false or 't0:v0,t1:v1,...' (a PiecewiseLinear
+    reference)."""
     try:
         key, value = text.split("=", 1)
         term, param = key.split(".", 1)
         if ":" in value:
             pairs = [p.split(":") for p in value.split(",")]
             return term, param, PiecewiseLinear(tuple(float(t) for t, _ in pairs), tuple(float(v) for _, v in pairs))
-        return term, param, None if value.lower() == "none" else float(value)
+        words = {"none": None, "true": True, "false": False}
+        return term, param, words[value.lower()] if value.lower() in words else float(value)
     except ValueError as exc:
-        raise ValueError(f"cost parameter {text!r}: expected term.param=number or term.param=t0:v0,t1:v1 "
+        raise ValueError(f"cost parameter {text!r}: expected term.param=number (or none, true, false) or "
+                         f"term.param=t0:v0,t1:v1 "
                          f"({exc})") from None
 
 

@@ -37,8 +37,9 @@ class CostContext:
     command: [3] the (vx, vy, wz) the prior was given for this plan; prior_targets: [T, J] the prior's
     (un-refined) joint targets over the horizon; kp, kd, effort_limit: [J] the PD gains and torque limits;
     drift: [2] the pelvis' world-frame horizontal velocity averaged over the last ~0.5 s (None where the caller
-    has none). A planner of a batch of episodes gives start_qpos, command, prior_targets and drift per rollout
-    ([N, .])."""
+    has none); pushed: [1] 1.0 while the robot recovers from a push (the recovery gate's RecoveryGate.pushed: from
+    the push until its noise hold after the gate closed), else 0.0 (None where the caller has none). A planner of
+    a batch of episodes gives start_qpos, command, prior_targets, drift and pushed per rollout ([N, .])."""
 
     start_qpos: torch.Tensor
     command: torch.Tensor
@@ -47,6 +48,7 @@ class CostContext:
     kd: torch.Tensor
     effort_limit: torch.Tensor
     drift: torch.Tensor | None = None
+    pushed: torch.Tensor | None = None
 
 
 def register(name: str, replace: bool = False, check: Callable[[dict], None] | None = None):
@@ -172,6 +174,9 @@ def _check_heading(params: dict) -> None:
         raise ValueError(f"cost term 'heading': deadband must be a finite number >= 0 [m], got {deadband!r}")
     if not (is_number(max_angle) and 0 < max_angle <= math.pi / 2):
         raise ValueError(f"cost term 'heading': max_angle must be a number in (0, pi/2] [rad], got {max_angle!r}")
+    if not isinstance(params["rate_after_push"], bool):
+        raise ValueError(f"cost term 'heading': rate_after_push must be True or False, "
+                         f"got {params['rate_after_push']!r}")
     max_rate, rate_weight = params["max_rate"], params["rate_weight"]
     if max_rate is not None and not (is_number(max_rate) and 0 <= max_rate < math.inf):
         raise ValueError(f"cost term 'heading': max_rate must be a finite number >= 0 [rad/s] (or None: off), "
@@ -182,14 +187,15 @@ def _check_heading(params: dict) -> None:
 
 @register("heading", check=_check_heading)
 def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, deadband=0.2, max_angle=math.pi / 2,
-            y_line=None, saturation=TASK_SATURATION, max_rate=MAX_YAW_RATE, rate_weight=YAW_RATE_WEIGHT
-            ) -> torch.Tensor:
+            y_line=None, saturation=TASK_SATURATION, max_rate=MAX_YAW_RATE, rate_weight=YAW_RATE_WEIGHT,
+            rate_after_push=False) -> torch.Tensor:
     """wrap(yaw - yaw_ref)^2 (``saturated`` beyond ``saturation`` [rad]), yaw_ref = yaw_des, or with ``lookahead``
     [m] (line-of-sight guidance, walks along x) yaw_des - atan(e / lookahead), at most ``max_angle`` [rad], e the
     current offset from the line y = y_line (default the start y) beyond ``deadband`` [m]: far off the line the
     walker heads back to it, which a 0.02 s horizon's lateral cost cannot ask for; within the deadband the
     reference is yaw_des. Plus ``rate_weight`` x (|w_z - wz| - ``max_rate``)_+^2, w_z the pelvis' world yaw rate
-    and wz the command's [rad/s] (``max_rate`` None: off): see MAX_YAW_RATE."""
+    and wz the command's [rad/s] (``max_rate`` None: off), with ``rate_after_push`` only while the robot recovers
+    from a push (CostContext.pushed): see MAX_YAW_RATE."""
     if lookahead is not None:
         line = ctx.start_qpos[..., 1:2] if y_line is None else y_line
         offset = rollout.qpos0[..., 1:2] - line  # the plan's start state: one reference over the short horizon
@@ -199,7 +205,13 @@ def heading(rollout: Rollout, ctx: CostContext, yaw_des=0.0, lookahead=None, dea
     if max_rate is None or rate_weight == 0:
         return cost
     excess = (world_yaw_rate(rollout.qpos, rollout.qvel) - ctx.command[..., 2:3]).abs() - max_rate
-    return cost + rate_weight * torch.relu(excess) ** 2
+    penalty = rate_weight * torch.relu(excess) ** 2
+    if rate_after_push:
+        if ctx.pushed is None:
+            raise ValueError("cost term 'heading': rate_after_push needs to know whether the robot recovers from a "
+                             "push (CostContext.pushed)")
+        penalty = torch.where(ctx.pushed > 0, penalty, torch.zeros_like(penalty))
+    return cost + penalty
 
 
 @register("base_height")

@@ -532,12 +532,13 @@ class KnotMPPI:
         self._copied.synchronize()
         return self._host_buffer.clone()  # the plan keeps its own copy; the buffer serves the next plan
 
-    def _context(self, prior_knots: torch.Tensor, command: torch.Tensor, drift: torch.Tensor) -> CostContext:
+    def _context(self, prior_knots: torch.Tensor, command: torch.Tensor, drift: torch.Tensor,
+                 pushed: torch.Tensor) -> CostContext:
         kp, kd, limit = self._gains
         prior_targets = spline.interpolate(prior_knots, self.W)[..., : self.num_joints]
         N = self.config.num_samples
         return CostContext(per_rollout(self._start, N), per_rollout(command, N), per_rollout(prior_targets, N),
-                           kp, kd, limit, per_rollout(drift, N))
+                           kp, kd, limit, per_rollout(drift, N), per_rollout(pushed, N))
 
     def _iterate(self, run: Callable[[torch.Tensor], Rollout]):
         """All MPPI iterations of one plan, on the device, from the input buffer: (refined knots [E, H, D], last
@@ -547,7 +548,7 @@ class KnotMPPI:
         mean_flat, prior_flat, command, drift, task_command, pushed, *context = torch.split(self._inputs,
                                                                                                self._sizes)
         base, prior = mean_flat.view(E, *self._shape), prior_flat.view(E, *self._shape)
-        ctx = self._context(prior, command.view(E, 3), drift.view(E, 2))
+        ctx = self._context(prior, command.view(E, 3), drift.view(E, 2), pushed.view(E, 1))
         mean = base
         diverged = torch.zeros(E, device=self.device)
         overflowed = torch.zeros(E, device=self.device)

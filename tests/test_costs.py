@@ -139,6 +139,28 @@ def test_heading_sees_a_yaw_rate_beyond_max_rate():
             CostTerm("heading", 1.0, bad)
 
 
+def test_heading_yaw_rate_after_a_push_only_while_the_robot_recovers():
+    """rate_after_push: the yaw-rate penalty only while CostContext.pushed (one flag, or one per rollout);
+    unpushed the cost is the heading cost alone, bit for bit."""
+    r = _rollout(N=2, T=3)
+    r.qvel[:, :, 5] = 1.5
+    term = CostTerm("heading", 1.0, {"max_rate": 0.5, "rate_weight": 0.1, "rate_after_push": True, "saturation": None})
+    plain = CostTerm("heading", 1.0, {"saturation": None})
+    ctx = _ctx()
+    for flag, penalty in ((0.0, 0.0), (1.0, 0.1)):
+        ctx.pushed = torch.tensor([flag])
+        torch.testing.assert_close(term.evaluate(r, ctx), plain.evaluate(r, ctx) + penalty, atol=1e-6, rtol=0)
+    ctx.pushed = torch.tensor([[0.0], [1.0]])  # a batch: per rollout
+    torch.testing.assert_close(term.evaluate(r, ctx)[:, 0], torch.tensor([0.0, 0.1]), atol=1e-6, rtol=0)
+    ctx.pushed = torch.tensor([0.0])
+    assert torch.equal(term.evaluate(r, ctx), plain.evaluate(r, ctx))
+    ctx.pushed = None
+    with pytest.raises(ValueError, match="rate_after_push needs"):
+        term.evaluate(r, ctx)
+    with pytest.raises(ValueError, match="rate_after_push must be True or False"):
+        CostTerm("heading", 1.0, {"max_rate": 0.5, "rate_after_push": "yes"})
+
+
 def test_heading_points_back_to_the_line_beyond_the_deadband():
     r = _rollout(N=1, T=3)
     term = CostTerm("heading", 1.0, {"lookahead": 0.5, "deadband": 0.1, "saturation": None})
