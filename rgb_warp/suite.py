@@ -320,9 +320,9 @@ def fewer_survive_p(rgb: int, rl: int, n: int) -> float:
     return sum(math.comb(n, x) * math.comb(n, total - x) for x in range(rgb + 1)) / math.comb(2 * n, total)
 
 
-def survival_summary(rows: list[dict]) -> str:
+def survival_summary(rows: list[dict], unit: str = "cells") -> str:
     fewer = [r for r in rows if r["rgb_survived"] < r["rl_survived"]]
-    return (f"RGB survives less often than RL in {len(fewer)} cells "
+    return (f"RGB survives less often than RL in {len(fewer)} {unit} "
             f"({sum(r['survival_p'] < 0.05 for r in fewer)} of them with p < 0.05)")
 
 

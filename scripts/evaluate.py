@@ -158,7 +158,7 @@ def main(argv=None) -> int:
     pooled = over_the_stride(rows)
     if pooled:  # the walks pushed at several gait phases: survival over the whole stride as well
         table += ("\n\nOver the stride (the cells above pooled over their gait phases):\n\n" + stride_table(pooled)
-                  + "\n\nOver the stride: " + survival_summary(pooled).replace("cells", "pushes"))
+                  + "\n\nOver the stride: " + survival_summary(pooled, unit="pushes"))
     print("\n" + table + "\n\n" + summary)
     (out / "suite.md").write_text(table + "\n\n" + summary + "\n")
     (out / "suite.json").write_text(json.dumps({"suite": args.suite, "planner": asdict(planner),

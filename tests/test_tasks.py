@@ -189,4 +189,6 @@ def test_cells_pushed_at_gait_phases_pool_over_the_stride():
     table = stride_table(pooled).splitlines()
     assert table[2] == "| ppo | slow_walk | forward 40 N s after 3 s | 2 | 25/32 | 27/32 |  |"
     assert table[3] == "| ppo | slow_walk | left 10 N s after 3 s | 2 | 32/32 | 31/32 | 0.5 |"
+    assert survival_summary(pooled, unit="pushes") == ("RGB survives less often than RL in 1 pushes "
+                                                       "(0 of them with p < 0.05)")
     assert over_the_stride(rows[:2]) == []
