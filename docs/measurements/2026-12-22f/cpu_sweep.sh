@@ -1,18 +1,12 @@
 #!/bin/bash
-# CPU (plain MuJoCo, batched engine): the walks that fall after a push from behind, at eight gait phases, 5 seeds,
-# at the defaults, with the yaw-rate penalty after a push and (PPO) with it throughout; logs into $OUT (default cpu/).
-OUT=${OUT:-cpu}; mkdir -p "$OUT"
-GATED="--cost-param heading.max_rate=0.5 heading.rate_after_push=true"
-ALWAYS="--cost-param heading.max_rate=0.5"
-for prior_tasks in "ppo:lane_change_+0.30 lane_change_+0.50 slow_walk" "fastsac:slow_walk lane_change_-0.50"; do
-  prior=${prior_tasks%%:*}
-  variants=("default:" "rate_after_push:$GATED")
-  [ "$prior" = ppo ] && variants+=("max_rate:$ALWAYS")
-  for v in "${variants[@]}"; do
-    name=${prior}_${v%%:*}
-    # shellcheck disable=SC2086
-    python ../../../scripts/evaluate.py --suite full --phases 8 --engine batched --priors "$prior" \
-      --tasks ${prior_tasks#*:} --pushes "forward 40" ${v#*:} --out "$OUT/$name" < /dev/null > "$OUT/$name.log" 2>&1
-    echo "$name: $(tail -2 "$OUT/$name.log" | head -1)"
-  done
-done
+# CPU (plain MuJoCo, batched engine), run from this folder: PPO's walks that fall after a push from behind, at
+# eight gait phases, 5 seeds: the defaults (lanes +0.3/+0.5 m and the slow walk), then the lanes with the heading
+# term's yaw-rate penalty after a push. (The session's time ran short for FastSAC's walks and for the penalty
+# throughout.)
+python ../../../scripts/evaluate.py --suite full --phases 8 --engine batched --priors ppo \
+  --tasks lane_change_+0.30 lane_change_+0.50 slow_walk --pushes "forward 40" --out cpu/ppo_default \
+  < /dev/null > cpu/ppo_default.log 2>&1
+python ../../../scripts/evaluate.py --suite full --phases 8 --engine batched --priors ppo \
+  --tasks lane_change_+0.30 lane_change_+0.50 --pushes "forward 40" \
+  --cost-param heading.max_rate=0.5 heading.rate_after_push=true --out cpu/ppo_lanes_rate_after_push \
+  < /dev/null > cpu/ppo_lanes_rate_after_push.log 2>&1
