@@ -326,6 +326,11 @@ def survival_summary(rows: list[dict], unit: str = "cells") -> str:
             f"({sum(r['survival_p'] < 0.05 for r in fewer)} of them with p < 0.05)")
 
 
+def _fewer_p_text(row: dict) -> str:
+    """The table's p (fewer) column: the p-value where RGB survives less often than RL, else empty."""
+    return f"{row['survival_p']:.2g}" if row["rgb_survived"] < row["rl_survived"] else ""
+
+
 PHASE_IN_LABEL = re.compile(r" @ phase \S+")
 
 
@@ -356,9 +361,8 @@ def stride_table(pooled: list[dict]) -> str:
              "|---|---|---|---|---|---|---|"]
     for g in pooled:
         n = g["episodes"]
-        p = f"{g['survival_p']:.2g}" if g["rgb_survived"] < g["rl_survived"] else ""
         lines.append(f"| {g['prior']} | {g['task']} | {g['push']} | {g['phases']} | {g['rl_survived']}/{n} | "
-                     f"{g['rgb_survived']}/{n} | {p} |")
+                     f"{g['rgb_survived']}/{n} | {_fewer_p_text(g)} |")
     return "\n".join(lines)
 
 
@@ -367,10 +371,10 @@ def markdown_table(rows: list[dict]) -> str:
              "| target step RL | target step RGB |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         n = r["episodes"]
-        p = f"{r['survival_p']:.2g}" if r["rgb_survived"] < r["rl_survived"] else ""
         lines.append(f"| {r['prior']} | {r['task']} | {r['push']} | {r['rl_survived']}/{n} | {r['rgb_survived']}/{n}"
-                     f" | {p} | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | {r['rgb_tracking']:.4g} | "
-                     f"{'yes' if r['holds'] else '**no**'} | {r['rl_target_step']:.3f} | {r['rgb_target_step']:.3f} |")
+                     f" | {_fewer_p_text(r)} | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | "
+                     f"{r['rgb_tracking']:.4g} | {'yes' if r['holds'] else '**no**'} | {r['rl_target_step']:.3f} | "
+                     f"{r['rgb_target_step']:.3f} |")
     return "\n".join(lines)
 
 
