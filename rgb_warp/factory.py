@@ -95,6 +95,8 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     robustness = robustness or RobustnessConfig()
     config = planner or MPPIConfig()
     active = kind == "rgb" and not task.cost().empty
+    if active:
+        robustness.check_task(task)
     guided = active and guides(robustness.guidance, task, config.prior_in_loop)
     limits = command_limits(setup.policy.meta.command_ranges)
     guidance = EpisodeGuidance(robustness.guidance, lateral_reference(task), limits) if guided else None

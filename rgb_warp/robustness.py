@@ -13,3 +13,10 @@ from rgb_warp.recovery import RecoveryConfig
 class RobustnessConfig:
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+
+    def check_task(self, task) -> None:
+        """Refuse a task that needs what these settings switch off: the heading term's ``rate_after_push`` acts
+        while the recovery gate reports a push, so with the gate off (recovery speed 0) it would never act."""
+        if task.param("heading", "rate_after_push", False) and self.recovery.speed <= 0:
+            raise ValueError(f"task {task.name!r}: the heading term's rate_after_push needs the recovery gate "
+                             f"(recovery speed > 0, got {self.recovery.speed})")

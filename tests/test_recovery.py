@@ -162,3 +162,14 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     assert not torch.equal(torch.as_tensor(batch.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
     default = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config)[0]
     assert torch.equal(torch.as_tensor(default.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
+
+
+def test_rate_after_push_needs_the_recovery_gate():
+    """The heading's rate_after_push acts while the gate reports a push: with the gate off it would never act, so
+    such a task is refused before anything is built."""
+    walk = get_task("straight_walk").with_param("heading", "max_rate", 0.5).with_param("heading", "rate_after_push",
+                                                                                         True)
+    RobustnessConfig().check_task(walk)
+    RobustnessConfig(recovery=RecoveryConfig(speed=0.0)).check_task(get_task("straight_walk"))
+    with pytest.raises(ValueError, match="rate_after_push needs the recovery gate"):
+        RobustnessConfig(recovery=RecoveryConfig(speed=0.0)).check_task(walk)

@@ -154,10 +154,12 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     commands = _command_table(tasks, policy_steps, dt, device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     active = kind == "rgb" and not tasks[0].cost().empty
+    robustness = robustness or RobustnessConfig()
+    if active:
+        robustness.check_task(tasks[0])  # before the planner is built; the batch's tasks share their cost terms
     mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
     if mppi is not None:
         mppi.reset(np.stack([s.qpos for s in starts]))
-    robustness = robustness or RobustnessConfig()
     guided = active and guides(robustness.guidance, tasks[0])  # the batch's tasks share their cost terms
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
