@@ -19,7 +19,10 @@ def main(argv=None) -> int:
     p.add_argument("new", help="the variant's folder or suite.json")
     p.add_argument("--out", type=Path, help="also write the comparison here (markdown)")
     args = p.parse_args(argv)
-    text = comparison_text(compare(load_cells(args.base), load_cells(args.new)))
+    try:
+        text = comparison_text(compare(load_cells(args.base), load_cells(args.new)))
+    except (FileNotFoundError, ValueError) as error:  # a wrong folder or two runs of different grids
+        p.error(str(error))
     print(text)
     if args.out:
         args.out.write_text(text + "\n")

@@ -58,6 +58,9 @@ def test_script_reads_two_suite_folders_and_refuses_a_file_that_is_no_suite(tmp_
                           str(tmp_path / "new" / "suite.json"), "--out", str(out)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "holding: base 2, new 2" in run.stdout and out.read_text().strip() == run.stdout.strip()
+    refused = subprocess.run([sys.executable, str(ROOT / "scripts" / "compare_suites.py"), str(tmp_path / "base"),
+                              str(tmp_path)], capture_output=True, text=True)
+    assert refused.returncode == 2 and "no suite results at" in refused.stderr
     (tmp_path / "settings.json").write_text(json.dumps({"suite": "robust"}))
     with pytest.raises(ValueError, match="has no 'cells'"):
         load_cells(tmp_path / "settings.json")
