@@ -35,21 +35,22 @@ def compare(base: list[dict], new: list[dict]) -> dict:
         if b["episodes"] != n["episodes"]:
             raise ValueError(f"cell {tuple(b[k] for k in KEY)}: {b['episodes']} episodes in one run, "
                              f"{n['episodes']} in the other (run both with the same seeds)")
-    fields = ("rl_survived", "rgb_survived")
     per_push: dict[str, dict] = {}
+    total = _survival_sums()
     for b, n in pairs:
-        sums = per_push.setdefault(b["push"], {"episodes": 0, "base": [0, 0], "new": [0, 0]})
-        sums["episodes"] += b["episodes"]
-        for run, cell in (("base", b), ("new", n)):
-            for i, f in enumerate(fields):
-                sums[run][i] += cell[f]
-    total = {"episodes": sum(s["episodes"] for s in per_push.values()),
-             "base": [sum(s["base"][i] for s in per_push.values()) for i in range(2)],
-             "new": [sum(s["new"][i] for s in per_push.values()) for i in range(2)]}
+        for sums in (per_push.setdefault(b["push"], _survival_sums()), total):
+            sums["episodes"] += b["episodes"]
+            for run, cell in (("base", b), ("new", n)):
+                sums[run][0] += cell["rl_survived"]
+                sums[run][1] += cell["rgb_survived"]
     return {"cells": len(pairs),
             "holds": (sum(b["holds"] for b, _ in pairs), sum(n["holds"] for _, n in pairs)),
             "changed": [(b, n) for b, n in pairs if b["holds"] != n["holds"]],
             "per_push": per_push, "total": total}
+
+
+def _survival_sums() -> dict:
+    return {"episodes": 0, "base": [0, 0], "new": [0, 0]}  # [RL, RGB] survived per run
 
 
 def _cell_text(cell: dict) -> str:
