@@ -180,8 +180,7 @@ def parse_cost_param(text: str):
         return term, param, words[value.lower()] if value.lower() in words else float(value)
     except ValueError as exc:
         raise ValueError(f"cost parameter {text!r}: expected term.param=number (or none, true, false) or "
-                         f"term.param=t0:v0,t1:v1 "
-                         f"({exc})") from None
+                         f"term.param=t0:v0,t1:v1 ({exc})") from None
 
 
 @dataclass(frozen=True)
