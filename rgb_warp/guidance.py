@@ -7,6 +7,8 @@ by default the start y), the prior's command gets a lateral velocity toward it, 
 deadband, at most ``max_speed``, turned into the pelvis' heading frame and kept within the policy's command
 ranges; the gait clock (a standing robot steps) and the planners' cost context (``ctx.command``) see the guided
 command. The prior takes the step it was trained for; within the deadband the command is the task's, bit for bit.
+With ``pushed_max_speed`` the lateral velocity is at most that while the robot recovers from a push (the recovery
+gate's window, RecoveryGate.pushed): a robot still flying sideways from a push is not asked to reverse at full speed.
 
 Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
 prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no
@@ -22,7 +24,7 @@ import torch
 
 from rgb_warp.costs import beyond_deadband
 from rgb_warp.geometry import heading_cos_sin
-from rgb_warp.options import nonnegative, option
+from rgb_warp.options import nonnegative, nonnegative_or_none, option
 from rgb_warp.tasks import reference_at
 
 
@@ -34,10 +36,18 @@ class GuidanceConfig:
                              help="[m] no guidance within this distance of the lateral reference")
     max_speed: float = option(0.5, flags=("--guidance-max-speed",), parse=nonnegative,
                               help="[m/s] the largest lateral velocity commanded")
+    pushed_max_speed: float | None = option(None, flags=("--guidance-pushed-max-speed",), parse=nonnegative_or_none,
+                                            help="[m/s] the largest lateral velocity commanded while the robot "
+                                                 "recovers from a push (from the push until the recovery gate's "
+                                                 "noise hold ends; at most the max speed); none: the max speed")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.gain, self.deadband, self.max_speed)):
             raise ValueError(f"guidance gain, deadband and max speed must be finite numbers >= 0, got {self}")
+        pushed = self.pushed_max_speed
+        if pushed is not None and not (math.isfinite(pushed) and pushed >= 0):
+            raise ValueError(f"guidance pushed max speed must be a finite number >= 0 (or None: the max speed), "
+                             f"got {pushed!r}")
 
     @property
     def enabled(self) -> bool:
@@ -67,19 +77,25 @@ def command_limits(command_ranges: dict) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def guided_commands(config: GuidanceConfig, command: torch.Tensor, qpos: torch.Tensor, line: torch.Tensor,
-                    limits: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+                    limits: tuple[torch.Tensor, torch.Tensor], pushed: torch.Tensor | None = None) -> torch.Tensor:
     """[E, 3] the task's command [E, 3] plus the guidance's offset, which never carries it beyond the policy's
-    command ranges (a robot turned by a push would otherwise be asked for vx > 1); no offset: the command itself."""
+    command ranges (a robot turned by a push would otherwise be asked for vx > 1); no offset: the command itself.
+    ``pushed`` [E] bool: the episodes recovering from a push (command_offsets)."""
     low, high = (x.to(command.device) for x in limits)
-    offset = command_offsets(config, qpos, line)
+    offset = command_offsets(config, qpos, line, pushed)
     offset = torch.minimum(torch.maximum(offset, (low - command).clamp(max=0)), (high - command).clamp(min=0))
     return command + offset
 
 
-def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor) -> torch.Tensor:
-    """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now."""
+def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor,
+                    pushed: torch.Tensor | None = None) -> torch.Tensor:
+    """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now; where
+    ``pushed`` [E] (bool) and the config has a pushed_max_speed, the lateral speed is at most that."""
     beyond = beyond_deadband(qpos[:, 1] - line, config.deadband)
-    speed = (-config.gain * beyond).clamp(-config.max_speed, config.max_speed)  # world-frame lateral velocity
+    limit = torch.full_like(beyond, config.max_speed)
+    if pushed is not None and config.pushed_max_speed is not None:
+        limit = torch.where(pushed.to(limit.device), min(config.pushed_max_speed, config.max_speed), limit)
+    speed = torch.minimum(torch.maximum(-config.gain * beyond, -limit), limit)  # world-frame lateral velocity
     cos, sin = heading_cos_sin(qpos)
     return torch.stack([sin * speed, cos * speed, torch.zeros_like(speed)], dim=-1)  # world (0, v) in the heading frame
 
@@ -97,7 +113,8 @@ class EpisodeGuidance:
     def line(self, t: float) -> float:
         return float(reference_at(self.reference, np.array([t]), self.start_y)[0])
 
-    def command(self, t: float, command: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+    def command(self, t: float, command: np.ndarray, qpos: np.ndarray, pushed: bool = False) -> np.ndarray:
         as_row = lambda x: torch.as_tensor(np.asarray(x, dtype=float))[None]
         line = torch.tensor([self.line(t)], dtype=torch.float64)
-        return guided_commands(self.config, as_row(command), as_row(qpos), line, self.limits)[0].numpy()
+        return guided_commands(self.config, as_row(command), as_row(qpos), line, self.limits,
+                               torch.tensor([pushed]))[0].numpy()

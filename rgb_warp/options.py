@@ -122,3 +122,8 @@ def nonnegative(text: str) -> float:
     if not (value >= 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
     return value
+
+
+def nonnegative_or_none(text: str) -> float | None:
+    """argparse type: a finite number >= 0, or 'none' (unset)."""
+    return None if text.strip().lower() == "none" else nonnegative(text)

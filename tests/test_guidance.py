@@ -22,6 +22,7 @@ from rgb_warp.guidance import (
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import BatchGaitClock, GaitClock
+from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import get_task, lane_change, turn
 
@@ -45,6 +46,15 @@ def test_offsets_point_back_to_the_line_in_the_heading_frame():
     assert offsets[3, 1].item() == pytest.approx(-0.5)  # at most max_speed
 
 
+def test_a_pushed_robot_is_guided_at_most_at_the_pushed_speed():
+    capped = replace(CONFIG, pushed_max_speed=0.2)
+    qpos = torch.stack([_qpos(2.0, 0.0), _qpos(2.0, 0.0), _qpos(0.15, 0.0)])
+    offsets = command_offsets(capped, qpos, torch.zeros(3, dtype=torch.float64), torch.tensor([True, False, True]))
+    assert offsets[:, 1].tolist() == pytest.approx([-0.2, -0.5, -0.1])  # capped; not pushed; under the cap anyway
+    assert torch.equal(command_offsets(CONFIG, qpos, torch.zeros(3, dtype=torch.float64), torch.ones(3, dtype=bool)),
+                       command_offsets(CONFIG, qpos, torch.zeros(3, dtype=torch.float64)))  # no pushed speed: as ever
+
+
 def test_a_guided_command_stays_within_the_policy_command_ranges():
     """Turned 60 deg toward its line by a push, 1 m off: the offset has a forward part, but vx stays at 1 (the
     policy's range); the lateral part is kept; a zero offset leaves even an out-of-range command as it is."""
@@ -64,6 +74,10 @@ def test_bad_guidance_settings_are_refused():
         GuidanceConfig(gain=-1.0)
     with pytest.raises(ValueError, match="guidance"):
         GuidanceConfig(deadband=math.nan)
+    with pytest.raises(ValueError, match="pushed max speed"):
+        GuidanceConfig(pushed_max_speed=-0.1)
+    with pytest.raises(ValueError, match="needs the recovery gate"):
+        RobustnessConfig(RecoveryConfig(speed=0.0), GuidanceConfig(pushed_max_speed=0.2))
 
 
 def test_only_tasks_with_a_lateral_reference_are_guided():
@@ -103,6 +117,21 @@ def test_a_pushed_standing_robot_steps_back_and_a_batch_equals_its_episodes(fast
     peak = guided.base_pos[:, 1].max()
     assert peak > 0.25  # the push moved it
     assert guided.base_pos[-1, 1] < unguided.base_pos[-1, 1] - 0.1
+
+
+def test_a_pushed_speed_slows_the_return_in_an_episode_and_its_batch_alike(fast_setup):
+    """The standing robot of the test above with the guidance at most 0.1 m/s while pushed (the whole episode after
+    the push): it returns more slowly than at the full speed, the batch equal to the episode bit for bit."""
+    stand = replace(get_task("stand"), duration=2.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    config = MPPIConfig(num_samples=8)
+    slow = RobustnessConfig(guidance=GuidanceConfig(pushed_max_speed=0.1))
+    episode = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
+                                                         LoopConfig(mode="sync"), slow), stand, seed=0)
+    batch = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=slow)[0].trajectory
+    full = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config)[0].trajectory
+    np.testing.assert_array_equal(episode.qpos, batch.qpos)
+    assert not episode.fell
+    assert episode.base_pos[-1, 1] > full.base_pos[-1, 1] + 0.05
 
 
 def test_pure_rl_and_the_paper_walk_are_not_guided(fast_setup):

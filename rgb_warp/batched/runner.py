@@ -206,9 +206,12 @@ class _Loop:
         self.schedule.reset(t)
         for i in range(steps):
             qpos, qvel = self.worlds.qpos, self.worlds.qvel
+            if self.planner is not None:  # before the prior's step, whose guided command sees a push (as RGBController)
+                recovering = self.gate.update(t, qvel, qpos)
+                self.recovery_steps += recovering & self.alive
             if i % self.decimation == 0:
                 k = i // self.decimation
-                command = self._command(k, qpos)  # float64: the clock's arithmetic
+                command = self._command(k, qpos, t)  # float64: the clock's arithmetic
                 phase = self.clock.update(command)
                 command = command.float()  # what the policy and the plans' cost context see
                 q_rl = self.prior.targets(qpos.to(self.device, torch.float32), qvel.to(self.device, torch.float32),
@@ -216,8 +219,6 @@ class _Loop:
                 generation += 1
             q_des = q_rl.double()
             if self.planner is not None:
-                recovering = self.gate.update(t, qvel, qpos)
-                self.recovery_steps += recovering & self.alive
                 if latest is None or self.schedule.due(t):
                     latest = self._plan(t, q_rl, generation, command, self.commands[k], latest)
                     self.schedule.planned(t)
@@ -235,12 +236,13 @@ class _Loop:
                 progress(i + 1, steps)
         self.worlds.check(self.alive)
 
-    def _command(self, k: int, qpos: torch.Tensor) -> torch.Tensor:
-        """[E, 3] float64 the command each episode's prior gets at policy step k (RLController.act's)."""
+    def _command(self, k: int, qpos: torch.Tensor, t: float) -> torch.Tensor:
+        """[E, 3] float64 the command each episode's prior gets at policy step k, time t (RLController.act's)."""
         if self.guidance is None:
             return self.commands[k]
         config, lines, limits = self.guidance
-        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits)
+        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits,
+                               self.gate.pushed(t))
 
     def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, task_command: torch.Tensor,
               latest):

@@ -113,6 +113,7 @@ class RGBController:
         yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]),
                                          torch.from_numpy(data.qpos[None]))[0])
         self.stats.recovery_steps += yielding
+        self.prior.pushed = self.pushed(float(data.time))  # before the prior's step: its guided command
         return yielding
 
     def drift(self) -> np.ndarray:
