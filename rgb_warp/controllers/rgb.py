@@ -83,6 +83,8 @@ class RGBController:
                              f"{POLICY_DT} s; got {prior.physics_dt} s")
         self._table_steps = table_steps(self.horizon, self.physics_dt)
         self.gate = RecoveryGate(recovery or RecoveryConfig(), self.physics_dt)
+        guidance = prior.guidance
+        self._guided_when_pushed = guidance is not None and guidance.config.pushed_max_speed is not None
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
         self._warm: Plan | None = None  # the plan the next warm start shifts
@@ -113,7 +115,8 @@ class RGBController:
         yielding = bool(self.gate.update(float(data.time), torch.from_numpy(data.qvel[None]),
                                          torch.from_numpy(data.qpos[None]))[0])
         self.stats.recovery_steps += yielding
-        self.prior.pushed = self.pushed(float(data.time))  # before the prior's step: its guided command
+        if self._guided_when_pushed:  # before the prior's step: its guided command (no gate query per step otherwise)
+            self.prior.pushed = self.pushed(float(data.time))
         return yielding
 
     def drift(self) -> np.ndarray:
