@@ -8,7 +8,8 @@ deadband, at most ``max_speed``, turned into the pelvis' heading frame and kept 
 ranges; the gait clock (a standing robot steps) and the planners' cost context (``ctx.command``) see the guided
 command. The prior takes the step it was trained for; within the deadband the command is the task's, bit for bit.
 With ``pushed_max_speed`` the lateral velocity is at most that while the robot recovers from a push (the recovery
-gate's window, RecoveryGate.pushed): a robot still flying sideways from a push is not asked to reverse at full speed.
+gate's window, RecoveryGate.pushed; with the gate off no push is known and it never acts): a robot still flying
+sideways from a push is not asked to reverse at full speed.
 
 Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
 prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no
@@ -30,16 +31,17 @@ from rgb_warp.tasks import reference_at
 
 @dataclass(frozen=True)
 class GuidanceConfig:
-    gain: float = option(1.5, flags=("--guidance-gain",), parse=nonnegative,
+    gain: float = option(3.0, flags=("--guidance-gain",), parse=nonnegative,
                          help="[1/s] lateral velocity commanded per metre beyond the deadband; 0: off")
     deadband: float = option(0.05, flags=("--guidance-deadband",), parse=nonnegative,
                              help="[m] no guidance within this distance of the lateral reference")
-    max_speed: float = option(0.5, flags=("--guidance-max-speed",), parse=nonnegative,
+    max_speed: float = option(1.0, flags=("--guidance-max-speed",), parse=nonnegative,
                               help="[m/s] the largest lateral velocity commanded")
-    pushed_max_speed: float | None = option(None, flags=("--guidance-pushed-max-speed",), parse=nonnegative_or_none,
+    pushed_max_speed: float | None = option(0.5, flags=("--guidance-pushed-max-speed",), parse=nonnegative_or_none,
                                             help="[m/s] the largest lateral velocity commanded while the robot "
                                                  "recovers from a push (from the push until the recovery gate's "
-                                                 "noise hold ends; at most the max speed); none: the max speed")
+                                                 "noise hold ends; at most the max speed; needs the recovery gate: "
+                                                 "with recovery speed 0 no push is known); none: the max speed")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.gain, self.deadband, self.max_speed)):

@@ -14,11 +14,8 @@ class RobustnessConfig:
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
 
-    def __post_init__(self):
-        # the guidance knows a push from the recovery gate: with the gate off its pushed speed would never act
-        if self.guidance.pushed_max_speed is not None and self.recovery.speed <= 0:
-            raise ValueError(f"the guidance's pushed max speed needs the recovery gate (recovery speed > 0, got "
-                             f"{self.recovery.speed}); set it to none")
+    # The guidance knows a push from the recovery gate: with the gate off (recovery speed 0) its pushed max speed
+    # never acts and the guidance runs at its max speed throughout (that is what switching the gate off asks).
 
     def check_task(self, task) -> None:
         """Refuse a task that needs what these settings switch off: the heading term's ``rate_after_push`` acts

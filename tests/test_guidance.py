@@ -28,6 +28,7 @@ from rgb_warp.tasks import get_task, lane_change, turn
 
 CONFIG = GuidanceConfig(gain=2.0, deadband=0.1, max_speed=0.5)
 OFF = RobustnessConfig(guidance=GuidanceConfig(gain=0.0))
+UNCAPPED = RobustnessConfig(guidance=GuidanceConfig(pushed_max_speed=None))
 
 
 def _qpos(y: float, yaw: float) -> torch.Tensor:
@@ -76,8 +77,6 @@ def test_bad_guidance_settings_are_refused():
         GuidanceConfig(deadband=math.nan)
     with pytest.raises(ValueError, match="pushed max speed"):
         GuidanceConfig(pushed_max_speed=-0.1)
-    with pytest.raises(ValueError, match="needs the recovery gate"):
-        RobustnessConfig(RecoveryConfig(speed=0.0), GuidanceConfig(pushed_max_speed=0.2))
 
 
 def test_only_tasks_with_a_lateral_reference_are_guided():
@@ -128,10 +127,26 @@ def test_a_pushed_speed_slows_the_return_in_an_episode_and_its_batch_alike(fast_
     episode = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
                                                          LoopConfig(mode="sync"), slow), stand, seed=0)
     batch = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=slow)[0].trajectory
-    full = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config)[0].trajectory
+    full = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=UNCAPPED)[0].trajectory
     np.testing.assert_array_equal(episode.qpos, batch.qpos)
     assert not episode.fell
     assert episode.base_pos[-1, 1] > full.base_pos[-1, 1] + 0.05
+
+
+def test_with_the_recovery_gate_off_the_pushed_speed_never_acts(fast_setup):
+    """The gate tells the guidance of a push: switched off (recovery speed 0), a pushed speed changes nothing."""
+    stand = replace(get_task("stand"), duration=1.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    config = MPPIConfig(num_samples=8)
+    gate_off = RecoveryConfig(speed=0.0)
+    capped = RobustnessConfig(gate_off, GuidanceConfig(pushed_max_speed=0.1))
+    uncapped = RobustnessConfig(gate_off, GuidanceConfig(pushed_max_speed=None))
+    episode = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
+                                                         LoopConfig(mode="sync"), capped), stand, seed=0)
+    runs = [run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=r)[0].trajectory
+            for r in (capped, uncapped)]
+    np.testing.assert_array_equal(runs[0].qpos, runs[1].qpos)
+    np.testing.assert_array_equal(episode.qpos, runs[1].qpos)
+    assert runs[0].base_pos[:, 1].max() > 0.25  # it was pushed
 
 
 def test_pure_rl_and_the_paper_walk_are_not_guided(fast_setup):

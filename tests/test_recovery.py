@@ -9,6 +9,7 @@ from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.guidance import GuidanceConfig
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
@@ -153,8 +154,9 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     controller.close()
     batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
     assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
-    ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0))
-    settings = (RobustnessConfig(recovery=RecoveryConfig(blend=1.0, blend_on="all", clip=math.inf)), ungated,
+    uncapped = GuidanceConfig(pushed_max_speed=None)  # the guidance's pushed speed would tell the two apart
+    ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0), guidance=uncapped)
+    settings = (RobustnessConfig(RecoveryConfig(blend=1.0, blend_on="all", clip=math.inf), uncapped), ungated,
                 RobustnessConfig(recovery=RecoveryConfig(blend=0.0)))
     full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
                               for r in settings)
