@@ -11,11 +11,11 @@ from rgb_warp.recovery import RecoveryConfig
 
 @dataclass(frozen=True)
 class RobustnessConfig:
+    """The guidance knows a push from the recovery gate: with the gate off (recovery speed 0) the guidance's pushed
+    max speed never acts, and it guides at its max speed throughout."""
+
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
-
-    # The guidance knows a push from the recovery gate: with the gate off (recovery speed 0) its pushed max speed
-    # never acts and the guidance runs at its max speed throughout (that is what switching the gate off asks).
 
     def check_task(self, task) -> None:
         """Refuse a task that needs what these settings switch off: the heading term's ``rate_after_push`` acts
