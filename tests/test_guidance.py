@@ -31,6 +31,11 @@ OFF = RobustnessConfig(guidance=GuidanceConfig(gain=0.0))
 UNCAPPED = RobustnessConfig(guidance=GuidanceConfig(pushed_max_speed=None))
 
 
+def _pushed_stand(duration: float):
+    """Standing, pushed 30 N s to the left at 0.5 s."""
+    return replace(get_task("stand"), duration=duration).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+
+
 def _qpos(y: float, yaw: float) -> torch.Tensor:
     q = torch.zeros(36, dtype=torch.float64)
     q[1], q[3], q[6] = y, math.cos(yaw / 2), math.sin(yaw / 2)
@@ -105,7 +110,7 @@ def fast_setup(assets):
 def test_a_pushed_standing_robot_steps_back_and_a_batch_equals_its_episodes(fast_setup):
     """FastSAC standing, 30 N s to the left at 0.5 s: guided RGB steps back toward its spot (the gait clock starts),
     without guidance it stays where the push left it; the batch of both equals the episodes one by one."""
-    stand = replace(get_task("stand"), duration=2.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    stand = _pushed_stand(2.5)
     config = MPPIConfig(num_samples=8)
     guided = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
                                                         LoopConfig(mode="sync")), stand, seed=0)
@@ -121,7 +126,7 @@ def test_a_pushed_standing_robot_steps_back_and_a_batch_equals_its_episodes(fast
 def test_a_pushed_speed_slows_the_return_in_an_episode_and_its_batch_alike(fast_setup):
     """The standing robot of the test above with the guidance at most 0.1 m/s while pushed (the whole episode after
     the push): it returns more slowly than at the full speed, the batch equal to the episode bit for bit."""
-    stand = replace(get_task("stand"), duration=2.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    stand = _pushed_stand(2.5)
     config = MPPIConfig(num_samples=8)
     slow = RobustnessConfig(guidance=GuidanceConfig(pushed_max_speed=0.1))
     episode = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
@@ -135,7 +140,7 @@ def test_a_pushed_speed_slows_the_return_in_an_episode_and_its_batch_alike(fast_
 
 def test_with_the_recovery_gate_off_the_pushed_speed_never_acts(fast_setup):
     """The gate tells the guidance of a push: switched off (recovery speed 0), a pushed speed changes nothing."""
-    stand = replace(get_task("stand"), duration=1.5).with_(pushes=(Push.impulse(0.5, 30.0, "left"),))
+    stand = _pushed_stand(1.5)
     config = MPPIConfig(num_samples=8)
     gate_off = RecoveryConfig(speed=0.0)
     capped = RobustnessConfig(gate_off, GuidanceConfig(pushed_max_speed=0.1))

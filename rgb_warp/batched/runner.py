@@ -241,7 +241,8 @@ class _Loop:
         if self.guidance is None:
             return self.commands[k]
         config, lines, limits = self.guidance
-        pushed = self.gate.pushed(t) if config.pushed_max_speed is not None else None  # only where it is read
+        asks_gate = config.pushed_max_speed is not None and self.gate.config.speed > 0  # gate off: never pushed
+        pushed = self.gate.pushed(t) if asks_gate else None  # only where it is read
         return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits, pushed)
 
     def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, task_command: torch.Tensor,

@@ -84,7 +84,10 @@ class RGBController:
         self._table_steps = table_steps(self.horizon, self.physics_dt)
         self.gate = RecoveryGate(recovery or RecoveryConfig(), self.physics_dt)
         guidance = prior.guidance
-        self._guided_when_pushed = guidance is not None and guidance.config.pushed_max_speed is not None
+        # the guidance's pushed speed reads the gate; with the gate off no push is ever known (the prior's flag stays
+        # False), so there is nothing to ask it
+        self._guided_when_pushed = (guidance is not None and guidance.config.pushed_max_speed is not None
+                                    and self.gate.config.speed > 0)
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
         self._warm: Plan | None = None  # the plan the next warm start shifts
