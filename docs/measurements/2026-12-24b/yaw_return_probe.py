@@ -2,7 +2,7 @@
 rate wz = clip(K (yaw_ref - yaw), +-W) with yaw_ref = -clip(A * (lateral error beyond the deadband), +-MAX), so the
 walk itself carries the robot back (PPO's prior hardly follows a lateral command while it recovers). The robust
 grid's failing cell (PPO's walk pushed left 30 N s at 2 s), RGB only, batched engine, CPU.
-Usage: yaw_return_probe.py K W A MAX [YAW_DEADBAND] [--unpushed]; YAW_DEADBAND (default 0.2 m, the heading term's
+Usage: yaw_return_probe.py K W A MAX [YAW_DEADBAND]; YAW_DEADBAND (default 0.2 m, the heading term's
 line guidance): the yaw part acts only this far off the line, so the nominal walk's sway does not turn it."""
 import sys
 from dataclasses import replace
@@ -19,9 +19,7 @@ from rgb_warp.metrics import episode_metrics
 from rgb_warp.mppi import MPPIConfig
 
 K, W, A, MAX = (float(x) for x in sys.argv[1:5])
-numbers = [a for a in sys.argv[5:] if not a.startswith("--")]
-YAW_DEADBAND = float(numbers[0]) if numbers else 0.2
-UNPUSHED = "--unpushed" in sys.argv
+YAW_DEADBAND = float(sys.argv[5]) if len(sys.argv) > 5 else 0.2
 original = guidance.guided_commands
 
 
@@ -37,15 +35,14 @@ def turned(config, command, qpos, line, limits, pushed=None):
 
 
 runner.guided_commands = turned
-want = (lambda c: c.push == "none") if UNPUSHED else (lambda c: c.push != "none")
-cases = [c for c in suite.robust(5) if c.prior == "ppo" and c.task.name == "straight_walk" and want(c)]
+cases = [c for c in suite.robust(5) if c.prior == "ppo" and c.task.name == "straight_walk" and c.push != "none"]
 results = run_batch(suite._setup("ppo"), [Episode(c.task, c.seed) for c in cases], "rgb",
                     replace(MPPIConfig(), seed=0))
 metrics = [episode_metrics(r.trajectory, c.task) for r, c in zip(results, cases)]
 lateral = [m["lateral_rmse"] for m in metrics]
 heading = [m["heading_rmse_deg"] for m in metrics]
 fell = [r.trajectory.fell for r in results]
-print(f"K {K} W {W} A {A} MAX {MAX} yaw deadband {YAW_DEADBAND} unpushed {UNPUSHED}: "
+print(f"K {K} W {W} A {A} MAX {MAX} yaw deadband {YAW_DEADBAND}: "
       f"lateral RMSE {np.mean(lateral):.4f} "
       f"({' '.join(f'{x:.3f}' for x in lateral)}), heading {np.mean(heading):.2f} deg, fell {sum(fell)} of {len(fell)}",
       flush=True)
