@@ -13,6 +13,7 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 from dataclasses import asdict, replace  # noqa: E402
 from datetime import datetime  # noqa: E402
@@ -28,7 +29,7 @@ from rgb_warp.loop import run_task  # noqa: E402
 from rgb_warp.metrics import episode_record  # noqa: E402
 from rgb_warp.options import add_arguments, from_args, is_number  # noqa: E402
 from rgb_warp.prior import PolicyFileError  # noqa: E402
-from rgb_warp.tasks import Task  # noqa: E402
+from rgb_warp.tasks import PAPER_UPDATE_RATE_HZ, Task  # noqa: E402
 
 # Rows of the printed table: (metric key, label, format)
 TABLE_ROWS = [
@@ -188,6 +189,12 @@ def run_one(setup: Setup, task: Task, kind: str, run: RunConfig, seed: int):
     if mode == "async" and traj.real_time_factor < 0.95:
         print(f"  note: this machine could not keep the world in real time (real-time factor "
               f"{traj.real_time_factor:.2f}); async figures are for a slowed-down world")
+    rate = metrics.get("update_rate_hz_mean", math.inf)
+    if mode == "async" and rate < PAPER_UPDATE_RATE_HZ:
+        # measured: the same code ran at 405 Hz on one start of a GPU machine and at 150 Hz on another
+        print(f"  note: the planners updated at {rate:.0f} Hz, under the paper's {PAPER_UPDATE_RATE_HZ:.0f}: their "
+              f"plans act on older states, and tracking is this host's; scripts/diagnose_async.py shows where the "
+              f"planner cycle goes; --mode sync gives the host-independent figures")
     return metrics, traj
 
 

@@ -106,11 +106,14 @@ def turn(rate: float = 0.5, start: float = 1.0, stop: float = 4.0, duration: flo
                 tracking=("heading_rmse_deg",))
 
 
+PAPER_UPDATE_RATE_HZ = 280.0  # the paper's average planner update rate (24-core CPU, async)
+
 TASKS = {
     "straight_walk": Task(
         "straight_walk", 11.265, (1.0, 0.0, 0.0), WALK_COSTS, tracking=WALK_TRACKING,
         paper={"rl": {"lateral_rmse": 0.339, "vx_rmse": 0.806, "vy_rmse": 0.046},
-               "rgb": {"lateral_rmse": 0.022, "vx_rmse": 0.773, "vy_rmse": 0.021, "update_rate_hz_mean": 280.0}},
+               "rgb": {"lateral_rmse": 0.022, "vx_rmse": 0.773, "vy_rmse": 0.021,
+                       "update_rate_hz_mean": PAPER_UPDATE_RATE_HZ}},
     ),
     "squat": Task(
         "squat", 8.0, (0.0, 0.0, 0.0), {"base_height": {"weight": 100.0, "z_des": SQUAT_REFERENCE}},
