@@ -9,9 +9,9 @@ ranges; the gait clock (a standing robot steps) and the planners' cost context (
 command. The prior takes the step it was trained for; within the deadband the command is the task's, bit for bit.
 With ``pushed_max_speed`` the lateral velocity is at most that while the robot recovers from a push (the recovery
 gate's window, RecoveryGate.pushed; with the gate off no push is known and it never acts): a robot still flying
-sideways from a push is not asked to reverse at full speed; ``pushed_gain`` is the gain then. With
-``recovering_max_speed`` it is at most that while the recovery gate is open (the world executes the prior's target
-then; 0: the prior gets the task's command, as pure RL would).
+sideways from a push is not asked to reverse at full speed. With ``recovering_max_speed`` it is at most that while
+the recovery gate is open (the world executes the prior's target then; 0: the prior gets the task's command, as
+pure RL would).
 
 Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
 prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no
@@ -44,9 +44,6 @@ class GuidanceConfig:
                                                  "recovers from a push (from the push until the recovery gate's "
                                                  "noise hold ends; at most the max speed; needs the recovery gate: "
                                                  "with recovery speed 0 no push is known); none: the max speed")
-    pushed_gain: float | None = option(None, flags=("--guidance-pushed-gain",), parse=nonnegative_or_none,
-                                       help="[1/s] the gain while the robot recovers from a push (as the pushed max "
-                                            "speed's window); none: the gain")
     recovering_max_speed: float | None = option(None, flags=("--guidance-recovering-max-speed",),
                                                 parse=nonnegative_or_none,
                                                 help="[m/s] the largest lateral velocity commanded while the recovery "
@@ -60,9 +57,6 @@ class GuidanceConfig:
         if pushed is not None and not (math.isfinite(pushed) and pushed >= 0):
             raise ValueError(f"guidance pushed max speed must be a finite number >= 0 (or None: the max speed), "
                              f"got {pushed!r}")
-        if self.pushed_gain is not None and not (math.isfinite(self.pushed_gain) and self.pushed_gain >= 0):
-            raise ValueError(f"guidance pushed gain must be a finite number >= 0 (or None: the gain), got "
-                             f"{self.pushed_gain!r}")
         recovering = self.recovering_max_speed
         if recovering is not None and not (math.isfinite(recovering) and recovering >= 0):
             raise ValueError(f"guidance recovering max speed must be a finite number >= 0 (or None: as while "
@@ -71,11 +65,6 @@ class GuidanceConfig:
     @property
     def enabled(self) -> bool:
         return self.gain > 0 and self.max_speed > 0
-
-    @property
-    def reads_push(self) -> bool:
-        """Whether the guidance acts differently while the robot recovers from a push (the gate's window)."""
-        return self.pushed_max_speed is not None or self.pushed_gain is not None
 
 
 def guides(config: GuidanceConfig, task, prior_in_loop: bool = False) -> bool:
@@ -115,18 +104,15 @@ def guided_commands(config: GuidanceConfig, command: torch.Tensor, qpos: torch.T
 def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor,
                     pushed: torch.Tensor | None = None, recovering: torch.Tensor | None = None) -> torch.Tensor:
     """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now; where
-    ``pushed`` [E] (bool) the config's pushed_gain and pushed_max_speed act (where set); where
+    ``pushed`` [E] (bool) and the config has a pushed_max_speed, the lateral speed is at most that; where
     ``recovering`` [E] (the gate open) and it has a recovering_max_speed, at most that."""
     beyond = beyond_deadband(qpos[:, 1] - line, config.deadband)
     limit = torch.full_like(beyond, config.max_speed)
-    gain = torch.full_like(beyond, config.gain)
     if pushed is not None and config.pushed_max_speed is not None:
         limit = torch.where(pushed.to(limit.device), min(config.pushed_max_speed, config.max_speed), limit)
-    if pushed is not None and config.pushed_gain is not None:
-        gain = torch.where(pushed.to(gain.device), config.pushed_gain, gain)
     if recovering is not None and config.recovering_max_speed is not None:
         limit = torch.where(recovering.to(limit.device), torch.clamp(limit, max=config.recovering_max_speed), limit)
-    speed = torch.minimum(torch.maximum(-gain * beyond, -limit), limit)  # world-frame lateral velocity
+    speed = torch.minimum(torch.maximum(-config.gain * beyond, -limit), limit)  # world-frame lateral velocity
     cos, sin = heading_cos_sin(qpos)
     return torch.stack([sin * speed, cos * speed, torch.zeros_like(speed)], dim=-1)  # world (0, v) in the heading frame
 

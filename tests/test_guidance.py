@@ -61,13 +61,6 @@ def test_a_pushed_robot_is_guided_at_most_at_the_pushed_speed():
                        command_offsets(CONFIG, qpos, torch.zeros(3, dtype=torch.float64)))  # no pushed speed: as ever
 
 
-def test_a_pushed_robot_is_guided_at_the_pushed_gain():
-    gentle = replace(CONFIG, pushed_gain=0.5)
-    qpos = torch.stack([_qpos(0.3, 0.0), _qpos(0.3, 0.0)])
-    offsets = command_offsets(gentle, qpos, torch.zeros(2, dtype=torch.float64), torch.tensor([True, False]))
-    assert offsets[:, 1].tolist() == pytest.approx([-0.5 * 0.2, -2.0 * 0.2])  # 0.2 m beyond the deadband
-
-
 def test_with_the_gate_open_the_guidance_is_at_most_the_recovering_speed():
     gated = replace(CONFIG, pushed_max_speed=0.3, recovering_max_speed=0.0)
     qpos = torch.stack([_qpos(2.0, 0.0)] * 3)
@@ -101,8 +94,6 @@ def test_bad_guidance_settings_are_refused():
         GuidanceConfig(deadband=math.nan)
     with pytest.raises(ValueError, match="pushed max speed"):
         GuidanceConfig(pushed_max_speed=-0.1)
-    with pytest.raises(ValueError, match="pushed gain"):
-        GuidanceConfig(pushed_gain=-1.0)
     with pytest.raises(ValueError, match="recovering max speed"):
         GuidanceConfig(recovering_max_speed=math.inf)
 

@@ -244,7 +244,7 @@ class _Loop:
             return self.commands[k]
         config, lines, limits = self.guidance
         gated = self.gate.config.speed > 0  # gate off: never pushed
-        pushed = self.gate.pushed(t) if gated and config.reads_push else None  # only where read
+        pushed = self.gate.pushed(t) if gated and config.pushed_max_speed is not None else None  # only where read
         recovering = recovering if gated and config.recovering_max_speed is not None else None
         return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits, pushed,
                                None if recovering is None else recovering.to(self.device))

@@ -87,7 +87,7 @@ class RGBController:
         # the guidance's pushed speed reads the gate; with the gate off no push is ever known (the prior's flag stays
         # False), so there is nothing to ask it
         gated = guidance is not None and self.gate.config.speed > 0
-        self._guided_when_pushed = gated and guidance.config.reads_push
+        self._guided_when_pushed = gated and guidance.config.pushed_max_speed is not None
         self._guided_when_recovering = gated and guidance.config.recovering_max_speed is not None
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
