@@ -9,9 +9,7 @@ ranges; the gait clock (a standing robot steps) and the planners' cost context (
 command. The prior takes the step it was trained for; within the deadband the command is the task's, bit for bit.
 With ``pushed_max_speed`` the lateral velocity is at most that while the robot recovers from a push (the recovery
 gate's window, RecoveryGate.pushed; with the gate off no push is known and it never acts): a robot still flying
-sideways from a push is not asked to reverse at full speed. With ``recovering_max_speed`` it is at most that while
-the recovery gate is open (the world executes the prior's target then; 0: the prior gets the task's command, as
-pure RL would).
+sideways from a push is not asked to reverse at full speed.
 
 Only RGB is guided (pure RL is the baseline), only tasks with a ``lateral_position`` term, and not the
 prior-in-the-loop mode (its plans sample command offsets themselves). Elementwise torch arithmetic only (no
@@ -44,11 +42,6 @@ class GuidanceConfig:
                                                  "recovers from a push (from the push until the recovery gate's "
                                                  "noise hold ends; at most the max speed; needs the recovery gate: "
                                                  "with recovery speed 0 no push is known); none: the max speed")
-    recovering_max_speed: float | None = option(None, flags=("--guidance-recovering-max-speed",),
-                                                parse=nonnegative_or_none,
-                                                help="[m/s] the largest lateral velocity commanded while the recovery "
-                                                     "gate is open (0: the task's command, as pure RL); none: as "
-                                                     "while pushed")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.gain, self.deadband, self.max_speed)):
@@ -57,10 +50,6 @@ class GuidanceConfig:
         if pushed is not None and not (math.isfinite(pushed) and pushed >= 0):
             raise ValueError(f"guidance pushed max speed must be a finite number >= 0 (or None: the max speed), "
                              f"got {pushed!r}")
-        recovering = self.recovering_max_speed
-        if recovering is not None and not (math.isfinite(recovering) and recovering >= 0):
-            raise ValueError(f"guidance recovering max speed must be a finite number >= 0 (or None: as while "
-                             f"pushed), got {recovering!r}")
 
     @property
     def enabled(self) -> bool:
@@ -90,28 +79,24 @@ def command_limits(command_ranges: dict) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def guided_commands(config: GuidanceConfig, command: torch.Tensor, qpos: torch.Tensor, line: torch.Tensor,
-                    limits: tuple[torch.Tensor, torch.Tensor], pushed: torch.Tensor | None = None,
-                    recovering: torch.Tensor | None = None) -> torch.Tensor:
+                    limits: tuple[torch.Tensor, torch.Tensor], pushed: torch.Tensor | None = None) -> torch.Tensor:
     """[E, 3] the task's command [E, 3] plus the guidance's offset, which never carries it beyond the policy's
     command ranges (a robot turned by a push would otherwise be asked for vx > 1); no offset: the command itself.
-    ``pushed``, ``recovering`` [E] bool: the episodes recovering from a push, with the gate open (command_offsets)."""
+    ``pushed`` [E] bool: the episodes recovering from a push (command_offsets)."""
     low, high = (x.to(command.device) for x in limits)
-    offset = command_offsets(config, qpos, line, pushed, recovering)
+    offset = command_offsets(config, qpos, line, pushed)
     offset = torch.minimum(torch.maximum(offset, (low - command).clamp(max=0)), (high - command).clamp(min=0))
     return command + offset
 
 
 def command_offsets(config: GuidanceConfig, qpos: torch.Tensor, line: torch.Tensor,
-                    pushed: torch.Tensor | None = None, recovering: torch.Tensor | None = None) -> torch.Tensor:
+                    pushed: torch.Tensor | None = None) -> torch.Tensor:
     """[E, 3] (vx, vy, 0) added to the prior's command: qpos [E, nq], line [E] the lateral reference now; where
-    ``pushed`` [E] (bool) and the config has a pushed_max_speed, the lateral speed is at most that; where
-    ``recovering`` [E] (the gate open) and it has a recovering_max_speed, at most that."""
+    ``pushed`` [E] (bool) and the config has a pushed_max_speed, the lateral speed is at most that."""
     beyond = beyond_deadband(qpos[:, 1] - line, config.deadband)
     limit = torch.full_like(beyond, config.max_speed)
     if pushed is not None and config.pushed_max_speed is not None:
         limit = torch.where(pushed.to(limit.device), min(config.pushed_max_speed, config.max_speed), limit)
-    if recovering is not None and config.recovering_max_speed is not None:
-        limit = torch.where(recovering.to(limit.device), torch.clamp(limit, max=config.recovering_max_speed), limit)
     speed = torch.minimum(torch.maximum(-config.gain * beyond, -limit), limit)  # world-frame lateral velocity
     cos, sin = heading_cos_sin(qpos)
     return torch.stack([sin * speed, cos * speed, torch.zeros_like(speed)], dim=-1)  # world (0, v) in the heading frame
@@ -130,9 +115,8 @@ class EpisodeGuidance:
     def line(self, t: float) -> float:
         return float(reference_at(self.reference, np.array([t]), self.start_y)[0])
 
-    def command(self, t: float, command: np.ndarray, qpos: np.ndarray, pushed: bool = False,
-                recovering: bool = False) -> np.ndarray:
+    def command(self, t: float, command: np.ndarray, qpos: np.ndarray, pushed: bool = False) -> np.ndarray:
         as_row = lambda x: torch.as_tensor(np.asarray(x, dtype=float))[None]
         line = torch.tensor([self.line(t)], dtype=torch.float64)
         return guided_commands(self.config, as_row(command), as_row(qpos), line, self.limits,
-                               torch.tensor([pushed]), torch.tensor([recovering]))[0].numpy()
+                               torch.tensor([pushed]))[0].numpy()

@@ -61,18 +61,6 @@ def test_a_pushed_robot_is_guided_at_most_at_the_pushed_speed():
                        command_offsets(CONFIG, qpos, torch.zeros(3, dtype=torch.float64)))  # no pushed speed: as ever
 
 
-def test_with_the_gate_open_the_guidance_is_at_most_the_recovering_speed():
-    gated = replace(CONFIG, pushed_max_speed=0.3, recovering_max_speed=0.0)
-    qpos = torch.stack([_qpos(2.0, 0.0)] * 3)
-    line = torch.zeros(3, dtype=torch.float64)
-    pushed, recovering = torch.tensor([True, True, False]), torch.tensor([True, False, False])
-    offsets = command_offsets(gated, qpos, line, pushed, recovering)
-    assert offsets[:, 1].tolist() == pytest.approx([0.0, -0.3, -0.5])  # gate open; pushed, gate closed; neither
-    assert torch.equal(offsets[0], torch.zeros(3, dtype=torch.float64))  # the task's command, bit for bit
-    assert torch.equal(command_offsets(replace(gated, recovering_max_speed=None), qpos, line, pushed, recovering),
-                       command_offsets(gated, qpos, line, pushed))  # no recovering speed: as while pushed
-
-
 def test_a_guided_command_stays_within_the_policy_command_ranges():
     """Turned 60 deg toward its line by a push, 1 m off: the offset has a forward part, but vx stays at 1 (the
     policy's range); the lateral part is kept; a zero offset leaves even an out-of-range command as it is."""
@@ -94,8 +82,6 @@ def test_bad_guidance_settings_are_refused():
         GuidanceConfig(deadband=math.nan)
     with pytest.raises(ValueError, match="pushed max speed"):
         GuidanceConfig(pushed_max_speed=-0.1)
-    with pytest.raises(ValueError, match="recovering max speed"):
-        GuidanceConfig(recovering_max_speed=math.inf)
 
 
 def test_only_tasks_with_a_lateral_reference_are_guided():
@@ -150,20 +136,6 @@ def test_a_pushed_speed_slows_the_return_in_an_episode_and_its_batch_alike(fast_
     np.testing.assert_array_equal(episode.qpos, batch.qpos)
     assert not episode.fell
     assert episode.base_pos[-1, 1] > full.base_pos[-1, 1] + 0.05
-
-
-def test_the_recovering_speed_acts_in_an_episode_and_its_batch_alike(fast_setup):
-    """The pushed standing robot with no guidance while the gate is open: a different episode from the guided one
-    (the prior is not asked to step back while it recovers), the batch equal to the episode bit for bit."""
-    stand = _pushed_stand(1.5)
-    config = MPPIConfig(num_samples=8)
-    quiet = RobustnessConfig(guidance=GuidanceConfig(recovering_max_speed=0.0))
-    episode = run_task(fast_setup.world, make_controller(fast_setup, stand, "rgb", config, "mujoco",
-                                                         LoopConfig(mode="sync"), quiet), stand, seed=0)
-    batch = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config, robustness=quiet)[0].trajectory
-    guided = run_batch(fast_setup, [Episode(stand, 0)], "rgb", config)[0].trajectory
-    np.testing.assert_array_equal(episode.qpos, batch.qpos)
-    assert not np.array_equal(batch.qpos, guided.qpos)
 
 
 def test_with_the_recovery_gate_off_the_pushed_speed_never_acts(fast_setup):

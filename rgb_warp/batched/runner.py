@@ -211,8 +211,7 @@ class _Loop:
                 self.recovery_steps += recovering & self.alive
             if i % self.decimation == 0:
                 k = i // self.decimation
-                gate_open = recovering if self.planner is not None else None
-                command = self._command(k, qpos, t, gate_open)  # float64: the clock's arithmetic
+                command = self._command(k, qpos, t)  # float64: the clock's arithmetic
                 phase = self.clock.update(command)
                 command = command.float()  # what the policy and the plans' cost context see
                 q_rl = self.prior.targets(qpos.to(self.device, torch.float32), qvel.to(self.device, torch.float32),
@@ -237,17 +236,14 @@ class _Loop:
                 progress(i + 1, steps)
         self.worlds.check(self.alive)
 
-    def _command(self, k: int, qpos: torch.Tensor, t: float, recovering: torch.Tensor | None) -> torch.Tensor:
-        """[E, 3] float64 the command each episode's prior gets at policy step k, time t (RLController.act's);
-        ``recovering`` [E]: the gate open (None: pure RL)."""
+    def _command(self, k: int, qpos: torch.Tensor, t: float) -> torch.Tensor:
+        """[E, 3] float64 the command each episode's prior gets at policy step k, time t (RLController.act's)."""
         if self.guidance is None:
             return self.commands[k]
         config, lines, limits = self.guidance
-        gated = self.gate.config.speed > 0  # gate off: never pushed
-        pushed = self.gate.pushed(t) if gated and config.pushed_max_speed is not None else None  # only where read
-        recovering = recovering if gated and config.recovering_max_speed is not None else None
-        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits, pushed,
-                               None if recovering is None else recovering.to(self.device))
+        asks_gate = config.pushed_max_speed is not None and self.gate.config.speed > 0  # gate off: never pushed
+        pushed = self.gate.pushed(t) if asks_gate else None  # only where it is read
+        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits, pushed)
 
     def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, task_command: torch.Tensor,
               latest):

@@ -86,9 +86,8 @@ class RGBController:
         guidance = prior.guidance
         # the guidance's pushed speed reads the gate; with the gate off no push is ever known (the prior's flag stays
         # False), so there is nothing to ask it
-        gated = guidance is not None and self.gate.config.speed > 0
-        self._guided_when_pushed = gated and guidance.config.pushed_max_speed is not None
-        self._guided_when_recovering = gated and guidance.config.recovering_max_speed is not None
+        self._guided_when_pushed = (guidance is not None and guidance.config.pushed_max_speed is not None
+                                    and self.gate.config.speed > 0)
         self.stats = RGBStats()
         self._latest: AppliedPlan | None = None
         self._warm: Plan | None = None  # the plan the next warm start shifts
@@ -121,8 +120,6 @@ class RGBController:
         self.stats.recovery_steps += yielding
         if self._guided_when_pushed:  # before the prior's step: its guided command (no gate query per step otherwise)
             self.prior.pushed = self.pushed(float(data.time))
-        if self._guided_when_recovering:
-            self.prior.recovering = yielding
         return yielding
 
     def drift(self) -> np.ndarray:

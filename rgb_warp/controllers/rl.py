@@ -34,7 +34,6 @@ class RLController:
         self.current_command = np.asarray(self.command.first(), dtype=float)
         self.task_command = self.current_command  # the schedule's, before the guidance
         self.pushed = False  # the robot recovers from a push (RGB's recovery gate sets it): the guidance's speed
-        self.recovering = False  # ... and the gate is open (RGB's gate sets it)
         if self.guidance is not None and data is not None:
             self.guidance.reset(data.qpos)
 
@@ -44,7 +43,7 @@ class RLController:
             self.current_command = self.task_command = np.asarray(self.command(data.time), dtype=float)
             if self.guidance is not None:
                 self.current_command = self.guidance.command(data.time, self.current_command, data.qpos,
-                                                              self.pushed, self.recovering)
+                                                              self.pushed)
             self.q_des = self.prior.targets(data.qpos, data.qvel, self.current_command, self.command_offset)
             self.generation += 1
         self.step_count += 1
