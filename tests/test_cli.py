@@ -46,13 +46,18 @@ def test_seeds_run_as_one_batch_with_the_batched_engine(tmp_path):
 
 def test_compare_rgb_short(tmp_path, capsys):
     out = tmp_path / "c.json"
-    assert main(["--compare", "--experiment", "squat", "--backend", "mujoco", "--mode", "async", "-N", "128",
-                 "--duration", "0.1", "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
+    assert main(["--compare", "--experiment", "squat", "--backend", "mujoco", "-N", "8", "--duration", "0.1",
+                 "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
     summary = json.loads(out.read_text())["summary"]
     assert {"squat/rl", "squat/rgb"} <= set(summary)
     assert "height_rmse" in summary["squat/rgb"] and summary["squat/rgb"]["plans"]["mean"] > 0
-    # async: a rate under the paper's is said, with where to look
-    slow = summary["squat/rgb"]["update_rate_hz_mean"]["mean"] < 280
+
+
+def test_an_async_run_says_when_its_planners_update_under_the_paper_rate(tmp_path, capsys):
+    out = tmp_path / "a.json"
+    assert main(["--controller", "rgb", "--experiment", "squat", "--backend", "mujoco", "--mode", "async", "-N", "128",
+                 "--duration", "0.1", "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
+    slow = json.loads(out.read_text())["summary"]["squat/rgb"]["update_rate_hz_mean"]["mean"] < 280
     assert ("under the paper's 280" in capsys.readouterr().out) == slow
 
 
