@@ -9,7 +9,7 @@ import pytest
 from rgb_warp.cli import main
 from rgb_warp.config import LoopConfig, resolve_loop
 from rgb_warp.suite import full
-from rgb_warp.tasks import get_task
+from rgb_warp.tasks import PAPER_UPDATE_RATE_HZ, get_task
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,8 +57,8 @@ def test_an_async_run_says_when_its_planners_update_under_the_paper_rate(tmp_pat
     out = tmp_path / "a.json"
     assert main(["--controller", "rgb", "--experiment", "squat", "--backend", "mujoco", "--mode", "async", "-N", "128",
                  "--duration", "0.1", "--json", str(out), "--out", str(tmp_path), "--no-plots"]) == 0
-    slow = json.loads(out.read_text())["summary"]["squat/rgb"]["update_rate_hz_mean"]["mean"] < 280
-    assert ("under the paper's 280" in capsys.readouterr().out) == slow
+    slow = json.loads(out.read_text())["summary"]["squat/rgb"]["update_rate_hz_mean"]["mean"] < PAPER_UPDATE_RATE_HZ
+    assert (f"under the paper's {PAPER_UPDATE_RATE_HZ:.0f}" in capsys.readouterr().out) == slow
 
 
 @pytest.mark.parametrize("args,message", [
