@@ -236,7 +236,9 @@ def main(argv=None) -> int:
           f"seeds {list(run.seeds)}, "
           f"N {p.num_samples}, horizon {p.horizon} s, knots {p.num_knots}, sigma {p.sigma}"
           + (f" (legs {p.leg_sigma})" if p.leg_sigma is not None else "")
-          + (f" (legs {p.walk_leg_sigma} while walking)" if p.walk_leg_sigma is not None else "")
+          + (f" (legs {p.walk_leg_sigma} while walking" + (f", sigma from {p.walk_leg_full_speed} m/s)"
+                                                             if p.walk_leg_full_speed is not None else ")")
+             if p.walk_leg_sigma is not None else "")
           + f", lambda {p.temperature}"
           + (f", {run.loop.planner_threads} planner threads" if run.loop.mode == "async" else ""))
     print(f"planner model: {run.model.options()}")

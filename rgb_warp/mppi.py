@@ -59,6 +59,12 @@ class MPPIConfig:
     walk_leg_sigma: float | None = option(None, parse=positive_or_none,
                                           help="[rad] knot noise std of the sampled leg joints while the task's "
                                                "command is a walk (not standing); none: as standing")
+    # the legs' noise with the commanded speed (an option): a calm gait keeps FastSAC's slow walk up after a push from
+    # behind, the legs' full noise keeps the 1 m/s walks' survival after large pushes (PPO's, FastSAC's lanes)
+    walk_leg_full_speed: float | None = option(None, parse=positive_or_none,
+                                               help="[m/s] with --walk-leg-sigma: the walking legs' noise grows "
+                                                    "with the task's commanded speed, reaching the legs' sigma at "
+                                                    "this speed, never below --walk-leg-sigma; none: fixed")
     # mirrored: +-e pairs (antithetic), which leave no random jitter on the executed targets in directions the
     # costs do not see (measured: the walk keeps the prior's speed); independent: the paper's
     noise: str = option("mirrored", choices=NOISE_KINDS, help="knot noise: +-e pairs (mirrored) or independent")
@@ -112,6 +118,13 @@ class MPPIConfig:
                                                     and 0 < self.walk_leg_sigma < math.inf):
             raise ValueError(f"walk_leg_sigma must be a finite number > 0 (or None: as standing), got "
                              f"{self.walk_leg_sigma!r}")
+        if self.walk_leg_full_speed is not None:
+            if not (is_number(self.walk_leg_full_speed) and 0 < self.walk_leg_full_speed < math.inf):
+                raise ValueError(f"walk_leg_full_speed must be a finite speed > 0 m/s (or None: fixed), got "
+                                 f"{self.walk_leg_full_speed!r}")
+            if self.walk_leg_sigma is None:
+                raise ValueError("walk_leg_full_speed scales the walking legs' noise from walk_leg_sigma: set "
+                                 "walk_leg_sigma too")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
         if self.noise not in NOISE_KINDS:
@@ -384,13 +397,19 @@ class KnotMPPI:
     def noise_factors(self, task_command: torch.Tensor, pushed: torch.Tensor | None = None) -> torch.Tensor | None:
         """[E, D] the factor on each episode's sampled noise: walk_leg_sigma / the legs' sigma on the legs where
         the task's command [E, 3] is a walk (not the gait clock's standing_mask) and the robot is not ``pushed``
-        [E] bool, else 1; None where the rule is off. Branch-free on the device."""
+        [E] bool, else 1; with walk_leg_full_speed at least the commanded speed / it (at most 1). None where the
+        rule is off. Branch-free on the device."""
         if self._walk_noise is None:
             return None
         walking = ~standing_mask(task_command)
         if pushed is not None:
             walking = walking & ~pushed
-        return torch.where(walking[:, None], self._walk_noise, torch.ones_like(self._walk_noise))
+        walk_noise = self._walk_noise.expand(len(task_command), -1)
+        full_speed = self.config.walk_leg_full_speed
+        if full_speed is not None:  # [E, 1]: the share of the legs' sigma the commanded speed asks for
+            share = (torch.hypot(task_command[:, 0], task_command[:, 1]) / full_speed).clamp(max=1.0)[:, None]
+            walk_noise = torch.maximum(walk_noise, share)
+        return torch.where(walking[:, None], walk_noise, torch.ones_like(walk_noise))
 
     def carried_mean(self, prior_knots: torch.Tensor, correction: torch.Tensor,
                      task_command) -> torch.Tensor:

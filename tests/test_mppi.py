@@ -152,6 +152,27 @@ def test_walking_legs_get_walk_leg_sigma_and_standing_legs_keep_sigma():
     assert off.noise_factors(walking[None]) is None
 
 
+def test_walk_leg_full_speed_scales_the_walking_legs_noise_with_the_commanded_speed():
+    """legs' sigma 0.2, walk_leg_sigma 0.1, full at 1 m/s: a slow walk or a turn in place gets 0.1, 0.75 m/s 0.15,
+    1 m/s and faster (vx, vy together) 0.2; standing and the other joints sigma."""
+    joints = ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"]
+    cfg = MPPIConfig(num_samples=8, horizon=0.02, num_knots=2, sigma=0.2, walk_leg_sigma=0.1, walk_leg_full_speed=1.0)
+    planner = KnotMPPI(cfg, ScriptedBackend(8, 10), joints, RANGE, SUM)
+    commands = torch.tensor([[0.5, 0, 0], [0, 0, 0.5], [0.75, 0, 0], [1.0, 0, 0], [0.8, 0.8, 0], [0, 0, 0]])
+    legs = planner.noise_factors(commands)[:, [0, 2]]
+    torch.testing.assert_close(legs, torch.tensor([0.5, 0.5, 0.75, 1, 1, 1])[:, None].expand(6, 2))
+    torch.testing.assert_close(planner.noise_factors(commands)[:, 1], torch.ones(6))
+    pushed = planner.noise_factors(commands, torch.ones(6, dtype=torch.bool))
+    torch.testing.assert_close(pushed, torch.ones(6, 3))
+
+
+def test_walk_leg_full_speed_needs_a_positive_speed_and_walk_leg_sigma():
+    with pytest.raises(ValueError, match="walk_leg_full_speed must be a finite speed > 0"):
+        MPPIConfig(walk_leg_sigma=0.1, walk_leg_full_speed=0.0)
+    with pytest.raises(ValueError, match="set walk_leg_sigma too"):
+        MPPIConfig(walk_leg_full_speed=1.0)
+
+
 def test_mirrored_noise_comes_in_pairs_that_cancel_where_the_cost_is_symmetric():
     """noise 'mirrored': samples 1..N-1 are +e/-e pairs, so a cost blind to the sign of the perturbation (here
     |q|^2 around the mean) gives no update at all; independent noise leaves a random jitter there."""
