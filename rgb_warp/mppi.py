@@ -52,16 +52,15 @@ class MPPIConfig:
     leg_sigma: float | None = option(None, parse=positive(float),
                                      help="[rad] knot noise std of the sampled leg joints (hip, knee, ankle) "
                                           "instead of sigma; unset: sigma")
-    # the legs' noise while the task commands a walk (an option): at 0.2 rad it left FastSAC's walking gait fragile to
-    # a push from behind (slow walk, 40 N s at mid-stride: 2 of 5 survived, the prior alone from the push on 0 of 5,
-    # pure RL 5 of 5; at 0.1: 5 of 5), but PPO's walks lost the survival after 40 N s pushes that the planner's leg
-    # noise gave them (full grid: cells where RGB survives less often than RL 8 vs 5); standing the legs keep sigma
-    walk_leg_sigma: float | None = option(None, parse=positive_or_none,
+    # the legs' noise while the task commands a walk: at 0.2 rad it left FastSAC's walking gait fragile to a push from
+    # behind (slow walk, 40 N s at mid-stride: 2 of 5 survived, the prior alone from the push on 0 of 5, pure RL 5 of
+    # 5; at 0.1: 5 of 5), but at 0.1 on every walk PPO's 1 m/s walks lost the survival after 40 N s pushes that the
+    # planner's leg noise gave them; hence 0.1 at slow walks, growing to sigma at walk_leg_full_speed. Standing the
+    # legs keep sigma
+    walk_leg_sigma: float | None = option(0.1, parse=positive_or_none,
                                           help="[rad] knot noise std of the sampled leg joints while the task's "
                                                "command is a walk (not standing); none: as standing")
-    # the legs' noise with the commanded speed (an option): a calm gait keeps FastSAC's slow walk up after a push from
-    # behind, the legs' full noise keeps the 1 m/s walks' survival after large pushes (PPO's, FastSAC's lanes)
-    walk_leg_full_speed: float | None = option(None, parse=positive_or_none,
+    walk_leg_full_speed: float | None = option(1.0, parse=positive_or_none,
                                                help="[m/s] with --walk-leg-sigma: the walking legs' noise grows "
                                                     "with the task's commanded speed, reaching the legs' sigma at "
                                                     "this speed, never below --walk-leg-sigma; none: fixed")
@@ -122,9 +121,6 @@ class MPPIConfig:
             if not (is_number(self.walk_leg_full_speed) and 0 < self.walk_leg_full_speed < math.inf):
                 raise ValueError(f"walk_leg_full_speed must be a finite speed > 0 m/s (or None: fixed), got "
                                  f"{self.walk_leg_full_speed!r}")
-            if self.walk_leg_sigma is None:
-                raise ValueError("walk_leg_full_speed scales the walking legs' noise from walk_leg_sigma: set "
-                                 "walk_leg_sigma too")
         if not (self.temperature > 0 and math.isfinite(self.temperature)):
             raise ValueError(f"temperature (lambda) must be > 0, got {self.temperature}")
         if self.noise not in NOISE_KINDS:

@@ -133,7 +133,8 @@ def test_walking_legs_get_walk_leg_sigma_and_standing_legs_keep_sigma():
     """The noise the rollouts see: while the task's command is a walk the legs' is walk_leg_sigma, standing (and
     the other joints always) sigma; a batch of episodes gets each its own, and none: the rule off."""
     joints = ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"]
-    cfg = MPPIConfig(num_samples=2048, horizon=0.02, num_knots=2, sigma=0.3, walk_leg_sigma=0.1, ess_target=0)
+    cfg = MPPIConfig(num_samples=2048, horizon=0.02, num_knots=2, sigma=0.3, walk_leg_sigma=0.1, ess_target=0,
+                     walk_leg_full_speed=None)
     walking, standing = torch.tensor([0.5, 0.0, 0.0]), torch.zeros(3)
     planner = KnotMPPI(cfg, ScriptedBackend(2048, 10), joints, RANGE, SUM)
     factors = planner.noise_factors(torch.stack([walking, standing, torch.tensor([0.0, 0.0, 0.3])]))
@@ -166,11 +167,13 @@ def test_walk_leg_full_speed_scales_the_walking_legs_noise_with_the_commanded_sp
     torch.testing.assert_close(pushed, torch.ones(6, 3))
 
 
-def test_walk_leg_full_speed_needs_a_positive_speed_and_walk_leg_sigma():
+def test_walk_leg_full_speed_needs_a_positive_speed_and_does_nothing_without_walk_leg_sigma():
     with pytest.raises(ValueError, match="walk_leg_full_speed must be a finite speed > 0"):
         MPPIConfig(walk_leg_sigma=0.1, walk_leg_full_speed=0.0)
-    with pytest.raises(ValueError, match="set walk_leg_sigma too"):
-        MPPIConfig(walk_leg_full_speed=1.0)
+    cfg = MPPIConfig(num_samples=8, horizon=0.02, num_knots=2, walk_leg_sigma=None)  # off: no factors at any speed
+    planner = KnotMPPI(cfg, ScriptedBackend(8, 10), ["left_knee_joint", "waist_yaw_joint", "right_ankle_roll_joint"],
+                       RANGE, SUM)
+    assert planner.noise_factors(torch.tensor([[0.5, 0.0, 0.0]])) is None
 
 
 def test_mirrored_noise_comes_in_pairs_that_cancel_where_the_cost_is_symmetric():
