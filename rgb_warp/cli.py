@@ -232,13 +232,15 @@ def main(argv=None) -> int:
     out = run.output.out or Path("results") / datetime.now().strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     p = run.planner
+    walking_legs = ""
+    if p.walk_leg_sigma is not None:
+        growth = f", sigma from {p.walk_leg_full_speed} m/s" if p.walk_leg_full_speed is not None else ""
+        walking_legs = f" (legs {p.walk_leg_sigma} while walking{growth})"
     print(f"backend {run.backend}, mode {run.loop.mode}, engine {run.loop.engine}, policy {run.policy}, "
           f"seeds {list(run.seeds)}, "
           f"N {p.num_samples}, horizon {p.horizon} s, knots {p.num_knots}, sigma {p.sigma}"
           + (f" (legs {p.leg_sigma})" if p.leg_sigma is not None else "")
-          + (f" (legs {p.walk_leg_sigma} while walking" + (f", sigma from {p.walk_leg_full_speed} m/s)"
-                                                             if p.walk_leg_full_speed is not None else ")")
-             if p.walk_leg_sigma is not None else "")
+          + walking_legs
           + f", lambda {p.temperature}"
           + (f", {run.loop.planner_threads} planner threads" if run.loop.mode == "async" else ""))
     print(f"planner model: {run.model.options()}")
