@@ -21,6 +21,7 @@ def test_run_warp_rl_prints_metrics_and_writes_json(tmp_path, capsys):
     printed = capsys.readouterr().out
     for label in ("lateral RMSE", "vx RMSE", "heading drift", "mean pelvis height", "fell"):
         assert label in printed
+    assert "sigma 0.2 (legs 0.1 while walking, sigma from 1.0 m/s)" in printed  # the run says how its legs sample
     data = json.loads(out.read_text())
     assert len(data["runs"]) == 2 and {r["seed"] for r in data["runs"]} == {0, 1}
     for key in ("fell", "final_x", "final_y", "final_yaw_deg", "lateral_rmse", "vx_rmse", "vy_rmse", "vx_rmse_1s",
