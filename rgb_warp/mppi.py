@@ -13,7 +13,7 @@ from rgb_warp import spline
 from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout
 from rgb_warp.costs import CostContext
 from rgb_warp.options import fraction, is_number, nonnegative, option, positive, positive_or_none
-from rgb_warp.prior import POLICY_DT, standing_mask
+from rgb_warp.prior import POLICY_DT, planar_speed, standing_mask
 from rgb_warp.rollout_prior import (
     COMMAND_CHANNELS,
     PriorContext,
@@ -403,7 +403,7 @@ class KnotMPPI:
         walk_noise = self._walk_noise.expand(len(task_command), -1)
         full_speed = self.config.walk_leg_full_speed
         if full_speed is not None:  # [E, 1]: the share of the legs' sigma the commanded speed asks for
-            share = (torch.hypot(task_command[:, 0], task_command[:, 1]) / full_speed).clamp(max=1.0)[:, None]
+            share = (planar_speed(task_command) / full_speed).clamp(max=1.0)[:, None]
             walk_noise = torch.maximum(walk_noise, share)
         return torch.where(walking[:, None], walk_noise, torch.ones_like(walk_noise))
 

@@ -160,9 +160,14 @@ def is_standing(command) -> bool:
     return math.hypot(vx, vy) < STAND_THRESHOLD and abs(wz) < STAND_THRESHOLD
 
 
+def planar_speed(command: torch.Tensor) -> torch.Tensor:
+    """[E] the commanded walking speed |(vx, vy)| of each row of command [E, 3] (torch, on its device)."""
+    return torch.hypot(command[:, 0], command[:, 1])
+
+
 def standing_mask(command: torch.Tensor) -> torch.Tensor:
     """[E] bool: is_standing for each row of command [E, 3] (torch, on its device)."""
-    return (torch.hypot(command[:, 0], command[:, 1]) < STAND_THRESHOLD) & (command[:, 2].abs() < STAND_THRESHOLD)
+    return (planar_speed(command) < STAND_THRESHOLD) & (command[:, 2].abs() < STAND_THRESHOLD)
 
 
 class GaitClock:

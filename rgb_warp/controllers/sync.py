@@ -11,8 +11,9 @@ from rgb_warp.controllers.rgb import AppliedPlan, RGBController, in_effect
 from rgb_warp.controllers.rl import RLController
 from rgb_warp.mppi import KnotMPPI
 from rgb_warp.prediction import StatePredictor, delay_steps
+from rgb_warp.tasks import PAPER_UPDATE_RATE_HZ
 
-REPLAN_RATE = 280.0  # [Hz] of simulated time: the paper's average planner update rate
+REPLAN_RATE = PAPER_UPDATE_RATE_HZ  # [Hz] of simulated time: sync plans as often as the paper's planner updated
 
 
 def check_plan_delay(delay: float) -> None:
