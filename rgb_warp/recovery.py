@@ -18,6 +18,14 @@ closes: the sideways veer that follows a push from behind does not take it away.
 correction (off by default: the whole correction bounded to 0.1 rad instead of half of it survived as often over
 the forward 40 N s cells, 200 vs 198 of 220 episodes, and lost the heading of FastSAC's turns, 13.7 vs 1.45 deg).
 ``axis`` picks the part of the jump that opens the gate, in the pelvis' heading frame.
+
+A push from behind can also start a spin (PPO's turns pushed 40 N s at phase 0.625: the yaw rate swings by 2-7 rad/s
+and pure RL and RGB with half the correction stagger and often fall); there the planner's whole correction is what
+damps it (the yaw rate held within 0.5 rad/s of the turn's). So where, within ``spin_window`` s of a push from behind
+opening the gate, the pelvis' yaw rate (its 20 ms average; the raw one jumps at every foot strike) leaves its running
+average by more than ``spin`` rad/s (undisturbed gaits: under 0.5 on turns, about 1 in lane changes), the gate keeps
+the whole correction until it closes. Later in the recovery a spin is the stagger's, and the whole correction then
+felled PPO's lane changes.
 """
 from __future__ import annotations
 
@@ -31,6 +39,7 @@ from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, positive
 
 AXES = ("all", "lateral", "no-forward")
+SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
 BLEND_ON = ("all", "forward")
 
 
@@ -59,11 +68,20 @@ class RecoveryConfig:
                                help="[s] from a push until this long after the gate closes the walking legs' "
                                     "noise is sigma, not --walk-leg-sigma (the planner's authority to bring the "
                                     "robot back)")
+    spin: float = option(1.0, flags=("--recovery-spin",), parse=nonnegative_or_inf,
+                         help="[rad/s] where a push from behind opened the gate and within --recovery-spin-window s "
+                              "the pelvis' yaw rate leaves its running average by this much (a spin), the world "
+                              "keeps the planner's whole correction until the gate closes; inf: never")
+    spin_window: float = option(0.2, flags=("--recovery-spin-window",), parse=nonnegative,
+                                help="[s] how soon after the gate opened a spin counts")
 
     def __post_init__(self):
         if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold)) \
                 or not self.time_constant > 0:
             raise ValueError(f"recovery speed, hold and noise hold must be >= 0 and its time constant > 0, got {self}")
+        if not (self.spin >= 0 and math.isfinite(self.spin_window) and self.spin_window >= 0):
+            raise ValueError(f"recovery spin must be >= 0 (inf: off) and its window >= 0, got {self.spin}, "
+                             f"{self.spin_window}")
         if not self.clip >= 0:
             raise ValueError(f"recovery clip must be >= 0 (inf: no bound), got {self.clip}")
         if not 0 <= self.blend <= 1:
@@ -88,28 +106,40 @@ class RecoveryGate:
 
     def update(self, t: float, qvel: torch.Tensor, qpos: torch.Tensor) -> torch.Tensor:
         """qvel [E, nv], qpos [E, nq] the worlds' state now: [E] True while recovering (see ``share``)."""
-        velocity = qvel[:, 0:2]
+        velocity, yaw_rate = qvel[:, 0:2], qvel[:, 5]
         if self.average is None:  # the episode's first step
             self.average = velocity.clone()
             # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
+            self.opened = self.until.clone()
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
+            self.yaw_rate = self.yaw_rate_average = yaw_rate.clone()
         jump = measured = velocity - self.average
         # the average is also the planners' drift velocity (CostContext.drift): kept with the gate off too
         self.average = self.average + (self.dt / self.config.time_constant) * jump
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
+        self.yaw_rate = self.yaw_rate + min(1.0, self.dt / SPIN_FILTER) * (yaw_rate - self.yaw_rate)
+        spin = (self.yaw_rate - self.yaw_rate_average).abs()
+        self.yaw_rate_average = self.yaw_rate_average + (self.dt / self.config.time_constant) * (
+            self.yaw_rate - self.yaw_rate_average)
         if self.config.axis != "all" or self.config.blend_on == "forward":
             forward, lateral = heading_components(jump, qpos.to(jump.dtype))
         if self.config.axis != "all":
             measured = lateral if self.config.axis == "lateral" else torch.cat([forward.clamp(max=0), lateral], dim=1)
         disturbed = torch.linalg.vector_norm(measured, dim=1) > self.config.speed
+        opening = disturbed & (t > self.until + 1e-9)
         if self.config.blend_on == "forward":  # the jump that opens the gate sets its blend until it closes
-            opening = disturbed & (t > self.until + 1e-9)
             from_behind = (forward > lateral.abs())[:, 0]
             self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
+        self.opened = torch.where(opening, t, self.opened)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
-        return t <= self.until + 1e-9
+        recovering = t <= self.until + 1e-9
+        if math.isfinite(self.config.spin):  # a spin soon after a push from behind: the whole correction
+            spinning = recovering & (self.share > 0) & (spin > self.config.spin) \
+                & (t - self.opened <= self.config.spin_window + 1e-9)
+            self.share = torch.where(spinning, 1.0, self.share)
+        return recovering
 
     def pushed(self, t: float) -> torch.Tensor | None:
         """[E] True from a push until ``noise_hold`` s after the gate closed (None before the first update)."""

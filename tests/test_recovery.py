@@ -88,6 +88,38 @@ def test_blend_on_forward_keeps_the_blend_only_where_a_push_from_behind_opened_t
         RecoveryConfig(blend_on="sideways")
 
 
+def test_a_spin_soon_after_a_push_from_behind_keeps_the_whole_correction():
+    """Four robots pushed (a forward jump, robot 3 a sideways one) at 0.1 s: robot 0 spins at once (its yaw rate
+    3 rad/s off its average 0.05 s after the opening) and keeps the whole correction until the gate closes; robot 1
+    does not spin (the blend); robot 2 spins only after the window (the blend); robot 3, pushed sideways, spins at
+    once but its gate has the prior alone. A yaw rate the robot already turned at does not count; spin inf: off."""
+    qpos = torch.zeros(4, 36, dtype=torch.float64)
+    qpos[:, 3] = 1.0
+
+    def shares(config, steps):
+        gate = RecoveryGate(config, dt=0.002)
+        for k in range(steps):
+            v = torch.zeros(4, 35, dtype=torch.float64)
+            v[:, 5] = 0.5  # all turning steadily
+            if 50 <= k < 60:
+                v[:3, 0], v[3, 1] = 1.5, 1.5  # the pushes
+            if k >= 75:
+                v[[0, 3], 5] = 3.5  # the spins: at once (0.05 s after the opening)
+            if k >= 200:
+                v[2, 5] = 3.5  # 0.3 s after it: the stagger's
+            recovering = gate.update(k * 0.002, v, qpos)
+        return recovering.tolist(), gate.share.tolist()
+
+    config = RecoveryConfig(speed=0.9, hold=0.3, blend=0.5, blend_on="forward", spin=1.0, spin_window=0.2)
+    assert shares(config, 61) == ([True] * 4, [0.5, 0.5, 0.5, 0.0])
+    assert shares(config, 151) == ([True] * 4, [1.0, 0.5, 0.5, 0.0])
+    assert shares(config, 206) == ([True] * 4, [1.0, 0.5, 0.5, 0.0])  # robot 2 spinning since 0.4 s
+    assert shares(replace(config, spin=math.inf), 251)[1] == [0.5, 0.5, 0.5, 0.0]
+    for bad in ({"spin": -1.0}, {"spin_window": -0.1}, {"spin_window": math.inf}):
+        with pytest.raises(ValueError, match="recovery spin"):
+            RecoveryConfig(**bad)
+
+
 @pytest.fixture(scope="module")
 def fast_setup(assets):
     return load_setup("fastsac", assets, planner=planner_options("fast"))

@@ -1,0 +1,9 @@
+# cells pushed 40 N s from behind, 8 seeds, CPU, batched engine, the package's defaults (+ FLAGS): NAME CELL...
+tag=$1; shift
+for c in "$@"; do
+  read -r prior task phase <<< "${c//:/ }"
+  name=pkg_${prior}_${task}_${phase}_$tag
+  python /work/main/scripts/evaluate.py --suite full --phases 8 --engine batched --seeds 8 --priors $prior \
+    --tasks $task --pushes "forward 40 N s @ phase $phase" ${FLAGS:-} --out $name > $name.log 2>&1
+  echo "$c $tag ${FLAGS:-}: $(grep "^| $prior" $name.log | cut -d'|' -f5-10)"
+done
