@@ -21,11 +21,12 @@ the forward 40 N s cells, 200 vs 198 of 220 episodes, and lost the heading of Fa
 
 A push from behind can also start a spin (PPO's turns pushed 40 N s at phase 0.625: the yaw rate swings by 2-7 rad/s
 and pure RL and RGB with half the correction stagger and often fall); there the planner's whole correction is what
-damps it (the yaw rate held within 0.5 rad/s of the turn's). So where, within ``spin_window`` s of a push from behind
-opening the gate, the pelvis' yaw rate (its 20 ms average; the raw one jumps at every foot strike) leaves its running
-average by more than ``spin`` rad/s (undisturbed gaits: under 0.5 on turns, about 1 in lane changes), the gate keeps
-the whole correction until it closes. Later in the recovery a spin is the stagger's, and the whole correction then
-felled PPO's lane changes.
+damps it. ``spin`` (off by default) keeps the whole correction until the gate closes where, within ``spin_window`` s
+of a push from behind opening the gate, the pelvis' yaw rate (its 20 ms average; the raw one jumps at every foot
+strike) leaves its running average by more than ``spin`` rad/s (undisturbed: under 0.5 on turns, about 1 in lane
+changes). Measured at 1 rad/s over the stride (PPO, 40 N s from behind, 8 phases, 16 seeds) it mends the turn
+(107 -> 115 of 128, pure RL 116) and fells the straight walk (122 -> 117, RL 122) and the lane +0.3 m (121 -> 113):
+not a default.
 """
 from __future__ import annotations
 
@@ -68,7 +69,7 @@ class RecoveryConfig:
                                help="[s] from a push until this long after the gate closes the walking legs' "
                                     "noise is sigma, not --walk-leg-sigma (the planner's authority to bring the "
                                     "robot back)")
-    spin: float = option(1.0, flags=("--recovery-spin",), parse=nonnegative_or_inf,
+    spin: float = option(math.inf, flags=("--recovery-spin",), parse=nonnegative_or_inf,
                          help="[rad/s] where a push from behind opened the gate and within --recovery-spin-window s "
                               "the pelvis' yaw rate leaves its running average by this much (a spin), the world "
                               "keeps the planner's whole correction until the gate closes; inf: never")
@@ -119,10 +120,6 @@ class RecoveryGate:
         self.average = self.average + (self.dt / self.config.time_constant) * jump
         if self.config.speed <= 0:
             return torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
-        self.yaw_rate = self.yaw_rate + min(1.0, self.dt / SPIN_FILTER) * (yaw_rate - self.yaw_rate)
-        spin = (self.yaw_rate - self.yaw_rate_average).abs()
-        self.yaw_rate_average = self.yaw_rate_average + (self.dt / self.config.time_constant) * (
-            self.yaw_rate - self.yaw_rate_average)
         if self.config.axis != "all" or self.config.blend_on == "forward":
             forward, lateral = heading_components(jump, qpos.to(jump.dtype))
         if self.config.axis != "all":
@@ -136,10 +133,18 @@ class RecoveryGate:
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         recovering = t <= self.until + 1e-9
         if math.isfinite(self.config.spin):  # a spin soon after a push from behind: the whole correction
-            spinning = recovering & (self.share > 0) & (spin > self.config.spin) \
-                & (t - self.opened <= self.config.spin_window + 1e-9)
-            self.share = torch.where(spinning, 1.0, self.share)
+            self.share = torch.where(recovering & (self.share > 0) & self._spinning(yaw_rate)
+                                     & (t - self.opened <= self.config.spin_window + 1e-9), 1.0, self.share)
         return recovering
+
+    def _spinning(self, yaw_rate: torch.Tensor) -> torch.Tensor:
+        """[E] True where the pelvis' yaw rate (its SPIN_FILTER average) is more than ``spin`` off its running
+        average; updates both averages."""
+        self.yaw_rate = self.yaw_rate + min(1.0, self.dt / SPIN_FILTER) * (yaw_rate - self.yaw_rate)
+        spinning = (self.yaw_rate - self.yaw_rate_average).abs() > self.config.spin
+        self.yaw_rate_average = self.yaw_rate_average + (self.dt / self.config.time_constant) * (
+            self.yaw_rate - self.yaw_rate_average)
+        return spinning
 
     def pushed(self, t: float) -> torch.Tensor | None:
         """[E] True from a push until ``noise_hold`` s after the gate closed (None before the first update)."""
