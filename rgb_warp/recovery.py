@@ -114,7 +114,7 @@ class RecoveryGate:
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
             self.opened = self.until.clone()
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
-            self.yaw_rate = self.yaw_rate_average = yaw_rate.clone()
+            self.yaw_rate, self.yaw_rate_average = yaw_rate.clone(), yaw_rate.clone()
         jump = measured = velocity - self.average
         # the average is also the planners' drift velocity (CostContext.drift): kept with the gate off too
         self.average = self.average + (self.dt / self.config.time_constant) * jump
