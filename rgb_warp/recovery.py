@@ -40,8 +40,8 @@ from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, positive
 
 AXES = ("all", "lateral", "no-forward")
-SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
 BLEND_ON = ("all", "forward")
+SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,7 @@ class RecoveryGate:
             # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
             self.opened = self.until.clone()
+            self.from_behind = torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
             self.yaw_rate, self.yaw_rate_average = yaw_rate.clone(), yaw_rate.clone()
         jump = measured = velocity - self.average
@@ -129,11 +130,14 @@ class RecoveryGate:
         if self.config.blend_on == "forward":  # the jump that opens the gate sets its blend until it closes
             from_behind = (forward > lateral.abs())[:, 0]
             self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
+            self.from_behind = torch.where(opening, from_behind, self.from_behind)
+        else:  # 'all': every opening is treated as one from behind
+            self.from_behind = self.from_behind | opening
         self.opened = torch.where(opening, t, self.opened)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         recovering = t <= self.until + 1e-9
         if math.isfinite(self.config.spin):  # a spin soon after a push from behind: the whole correction
-            self.share = torch.where(recovering & (self.share > 0) & self._spinning(yaw_rate)
+            self.share = torch.where(recovering & self.from_behind & self._spinning(yaw_rate)
                                      & (t - self.opened <= self.config.spin_window + 1e-9), 1.0, self.share)
         return recovering
 

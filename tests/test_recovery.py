@@ -92,7 +92,8 @@ def test_a_spin_soon_after_a_push_from_behind_keeps_the_whole_correction():
     """Four robots pushed (a forward jump, robot 3 a sideways one) at 0.1 s: robot 0 spins at once (its yaw rate
     3 rad/s off its average 0.05 s after the opening) and keeps the whole correction until the gate closes; robot 1
     does not spin (the blend); robot 2 spins only after the window (the blend); robot 3, pushed sideways, spins at
-    once but its gate has the prior alone. A yaw rate the robot already turned at does not count; spin inf: off."""
+    once but its gate has the prior alone. A yaw rate the robot already turned at does not count; spin inf: off;
+    blend 0: the prior alone unless it spins."""
     qpos = torch.zeros(4, 36, dtype=torch.float64)
     qpos[:, 3] = 1.0
 
@@ -115,6 +116,8 @@ def test_a_spin_soon_after_a_push_from_behind_keeps_the_whole_correction():
     assert shares(config, 151) == ([True] * 4, [1.0, 0.5, 0.5, 0.0])
     assert shares(config, 206) == ([True] * 4, [1.0, 0.5, 0.5, 0.0])  # robot 2 spinning since 0.4 s
     assert shares(replace(config, spin=math.inf), 251)[1] == [0.5, 0.5, 0.5, 0.0]
+    # with the prior alone after a push from behind (blend 0) a spin still hands the robot to the whole correction
+    assert shares(replace(config, blend=0.0), 151) == ([True] * 4, [1.0, 0.0, 0.0, 0.0])
     for bad in ({"spin": -1.0}, {"spin_window": -0.1}, {"spin_window": math.inf}):
         with pytest.raises(ValueError, match="recovery spin"):
             RecoveryConfig(**bad)
