@@ -24,7 +24,8 @@ and pure RL and RGB with half the correction stagger and often fall); there the 
 damps it. ``spin`` (off by default) keeps the whole correction until the gate closes where, within ``spin_window`` s
 of a push from behind opening the gate, the pelvis' yaw rate (its 20 ms average; the raw one jumps at every foot
 strike) leaves its running average by more than ``spin`` rad/s (undisturbed: under 0.5 on turns, about 1 in lane
-changes). Measured at 1 rad/s over the stride (PPO, 40 N s from behind, 8 phases, 16 seeds) it mends the turn
+changes); it acts on every gate a push from behind opened, whatever ``blend`` (blend 0: the prior alone unless it
+spins). Measured at 1 rad/s over the stride (PPO, 40 N s from behind, 8 phases, 16 seeds) it mends the turn
 (107 -> 115 of 128, pure RL 116) and fells the straight walk (122 -> 117, RL 122) and the lane +0.3 m (121 -> 113):
 not a default.
 """
