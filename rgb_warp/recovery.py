@@ -114,7 +114,8 @@ class RecoveryGate:
             # float64: the hold's end is compared with a time of tens of seconds (float32 would round it by ~1e-6)
             self.until = torch.full(velocity.shape[:1], -math.inf, dtype=torch.float64, device=velocity.device)
             self.opened = self.until.clone()
-            self.from_behind = torch.zeros(velocity.shape[:1], dtype=torch.bool, device=velocity.device)
+            # blend_on 'all': every opening counts as one from behind (the spin rule acts on all of them)
+            self.from_behind = torch.full(velocity.shape[:1], self.config.blend_on == "all", device=velocity.device)
             self.share = torch.full(velocity.shape[:1], self.config.blend, dtype=torch.float64, device=velocity.device)
             self.yaw_rate, self.yaw_rate_average = yaw_rate.clone(), yaw_rate.clone()
         jump = measured = velocity - self.average
@@ -132,8 +133,6 @@ class RecoveryGate:
             from_behind = (forward > lateral.abs())[:, 0]
             self.share = torch.where(opening, torch.where(from_behind, self.config.blend, 0.0).double(), self.share)
             self.from_behind = torch.where(opening, from_behind, self.from_behind)
-        else:  # 'all': every opening is treated as one from behind
-            self.from_behind = self.from_behind | opening
         self.opened = torch.where(opening, t, self.opened)
         self.until = torch.where(disturbed, t + self.config.hold, self.until)
         recovering = t <= self.until + 1e-9

@@ -118,6 +118,8 @@ def test_a_spin_soon_after_a_push_from_behind_keeps_the_whole_correction():
     assert shares(replace(config, spin=math.inf), 251)[1] == [0.5, 0.5, 0.5, 0.0]
     # with the prior alone after a push from behind (blend 0) a spin still hands the robot to the whole correction
     assert shares(replace(config, blend=0.0), 151) == ([True] * 4, [1.0, 0.0, 0.0, 0.0])
+    # blend_on 'all': every opening keeps the blend, and a spin after any of them the whole correction
+    assert shares(replace(config, blend_on="all"), 151) == ([True] * 4, [1.0, 0.5, 0.5, 1.0])
     for bad in ({"spin": -1.0}, {"spin_window": -0.1}, {"spin_window": math.inf}):
         with pytest.raises(ValueError, match="recovery spin"):
             RecoveryConfig(**bad)
