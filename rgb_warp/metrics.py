@@ -161,6 +161,7 @@ def planner_metrics(controller) -> dict:
         **extra,
         "plans": planner.plans,
         "recovery_steps": s.recovery_steps,
+        "shielded_steps": s.shielded_steps,
         **_percentiles("plan_latency_ms", np.array(s.plan_latencies) * 1e3),
         "ess_median": float(np.median(planner.ess)) if planner.ess else float("nan"),
         "sigma_scale_median": float(np.median(planner.sigma_scale)) if planner.sigma_scale else float("nan"),

@@ -76,11 +76,17 @@ class RecoveryConfig:
                               "keeps the planner's whole correction until the gate closes; inf: never")
     spin_window: float = option(0.2, flags=("--recovery-spin-window",), parse=nonnegative,
                                 help="[s] how soon after the gate opened a spin counts")
+    foresight: float = option(0.0, flags=("--recovery-foresight",), parse=nonnegative,
+                              help="[s] while the robot recovers from a push, forecast this far ahead on the world's "
+                                   "model at every policy step: the prior alone where the plan's forecast falls and "
+                                   "the prior's does not, the whole correction while the gate is open where the "
+                                   "prior's falls (rgb_warp.foresight; sync mode); 0: off")
 
     def __post_init__(self):
-        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold)) \
+        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold, self.foresight)) \
                 or not self.time_constant > 0:
-            raise ValueError(f"recovery speed, hold and noise hold must be >= 0 and its time constant > 0, got {self}")
+            raise ValueError(f"recovery speed, hold, noise hold and foresight must be finite numbers >= 0 and its time "
+                             f"constant > 0, got {self}")
         if not (self.spin >= 0 and math.isfinite(self.spin_window) and self.spin_window >= 0):
             raise ValueError(f"recovery spin must be >= 0 (inf: off) and its window >= 0, got {self.spin}, "
                              f"{self.spin_window}")
@@ -149,6 +155,10 @@ class RecoveryGate:
         self.yaw_rate_average = self.yaw_rate_average + (self.dt / self.config.time_constant) * (
             self.yaw_rate - self.yaw_rate_average)
         return spinning
+
+    def keep_whole_correction(self, where: torch.Tensor) -> None:
+        """[E] bool: those episodes' gates keep the planner's whole correction until they close (rgb_warp.foresight)."""
+        self.share = torch.where(where.to(self.share.device), 1.0, self.share)
 
     def pushed(self, t: float) -> torch.Tensor | None:
         """[E] True from a push until ``noise_hold`` s after the gate closed (None before the first update)."""

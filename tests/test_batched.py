@@ -16,7 +16,9 @@ from rgb_warp.loop import run_task
 from rgb_warp.metrics import episode_metrics, planner_metrics
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
+from rgb_warp.recovery import RecoveryConfig
 from rgb_warp.robot import standing_state
+from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.schedules import PerEpisode, PiecewiseLinear
 from rgb_warp.tasks import get_task, lane_change, turn
 
@@ -29,11 +31,11 @@ def fast_setup(assets):
     return load_setup("fastsac", assets, planner=planner_options("fast"))
 
 
-def _one_by_one(setup, episodes, kind, config=CONFIG, backend="mujoco"):
+def _one_by_one(setup, episodes, kind, config=CONFIG, backend="mujoco", robustness=None):
     runs = []
     for ep in episodes:
         controller = make_controller(setup, ep.task, kind, replace(config, seed=ep.seed), backend,
-                                     LoopConfig(mode="sync"))
+                                     LoopConfig(mode="sync"), robustness)
         runs.append(run_task(setup.world, controller, ep.task, seed=ep.seed))
         controller.close()
     return runs
@@ -189,3 +191,20 @@ def test_cuda_batch_walks_with_the_plan_captured(fast_setup):
         assert not m["fell"] and m["lateral_rmse"] < 0.05 and m["heading_rmse_deg"] < 1.0
         latency = planner_metrics(r)["plan_latency_ms_median"]
         assert 0.0 < latency < 1e3  # timed on the GPU by CUDA events
+
+
+def test_a_batch_with_foresight_equals_its_episodes(fast_setup):
+    """Forecasts after a push (rgb_warp.foresight) decide the same targets in a batch as one by one, and decide
+    something: a push to the left too strong for the prior alone makes the gate keep the whole correction."""
+    robust = RobustnessConfig(recovery=RecoveryConfig(foresight=0.3))
+    walk = WALK.with_(duration=0.7)
+    episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.2, 60.0, "left"),)), 1),
+                Episode(walk.with_(pushes=(Push.impulse(0.25, 40.0, "forward"),)), 2)]
+    single = _one_by_one(fast_setup, episodes, "rgb", robustness=robust)
+    batch = run_batch(fast_setup, episodes, "rgb", CONFIG, "mujoco", robustness=robust)
+    for s, b in zip(single, batch):
+        _assert_same(s, b.trajectory)
+    blind = run_batch(fast_setup, episodes[1:2], "rgb", CONFIG, "mujoco")[0].trajectory
+    assert not np.array_equal(blind.q_des, batch[1].trajectory.q_des[:len(blind.q_des)])
+    np.testing.assert_array_equal(  # unpushed: never forecast
+        run_batch(fast_setup, episodes[:1], "rgb", CONFIG, "mujoco")[0].trajectory.q_des, batch[0].trajectory.q_des)

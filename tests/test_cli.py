@@ -80,6 +80,8 @@ def test_an_async_run_says_when_its_planners_update_under_the_paper_rate(tmp_pat
     (["--walk-leg-sigma", "0"], "must be > 0"),
     (["--recovery-noise-hold", "-1"], "must be >= 0"),
     (["--recovery-spin", "-1"], "must be >= 0 or inf"),
+    (["--recovery-foresight", "-1"], "must be >= 0"),
+    (["--recovery-foresight", "1", "--mode", "async"], "synchronous loop only"),
     (["--prior-in-loop"], "at least two policy periods"),
     (["--command-sigma", "0.3"], "needs prior_in_loop"),
     (["--prior-in-loop", "--horizon", "0.1", "--planner-dt", "0.003"], "divides the policy period"),

@@ -2,6 +2,7 @@
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch
 
@@ -9,10 +10,12 @@ from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller, planner_options
+from rgb_warp.foresight import EpisodeForesight, decide
 from rgb_warp.guidance import GuidanceConfig
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
 from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
+from rgb_warp.robot import standing_state
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import get_task
 
@@ -212,3 +215,38 @@ def test_rate_after_push_needs_the_recovery_gate():
     RobustnessConfig(recovery=RecoveryConfig(speed=0.0)).check_task(get_task("straight_walk"))
     with pytest.raises(ValueError, match="rate_after_push needs the recovery gate"):
         RobustnessConfig(recovery=RecoveryConfig(speed=0.0)).check_task(walk)
+
+
+def test_foresight_shields_where_only_the_plan_falls_and_keeps_the_whole_correction_where_the_prior_falls():
+    plan = torch.tensor([True, True, False, False, True])
+    prior = torch.tensor([False, True, False, True, True])
+    gate_open = torch.tensor([True, True, True, True, False])
+    shielded, whole = decide(plan, prior, gate_open)
+    assert shielded.tolist() == [True, False, False, False, False]
+    assert whole.tolist() == [False, True, False, True, False]
+    gate = RecoveryGate(RecoveryConfig(), dt=0.002)
+    qpos = torch.zeros(2, 36, dtype=torch.float64)
+    qpos[:, 3] = 1.0
+    gate.update(0.0, torch.zeros(2, 35, dtype=torch.float64), qpos)
+    gate.keep_whole_correction(torch.tensor([False, True]))
+    assert gate.share.tolist() == [0.5, 1.0]
+    for bad in (-0.1, math.inf, math.nan):
+        with pytest.raises(ValueError, match="foresight"):
+            RecoveryConfig(foresight=bad)
+
+
+def test_a_forecast_sees_a_tipping_robot_fall_and_a_standing_one_stand(fast_setup):
+    """The forecast runs the world's model on with the prior alone: a robot tilted 60 deg falls within 1 s, the
+    standing start does not, and the world's state is not touched."""
+    task = get_task("stand")
+    prior = make_controller(fast_setup, task, "rl")
+    standing = standing_state(fast_setup.world)
+    tipping = standing_state(fast_setup.world)
+    tipping.qpos[3:7] = [np.cos(np.pi / 6), np.sin(np.pi / 6), 0.0, 0.0]
+    tipping.qvel[3] = 2.0
+    foresight = EpisodeForesight(fast_setup.world, 1.0)
+    for data, falls in ((standing, False), (tipping, True)):
+        prior.reset(data)
+        before = data.qpos.copy()
+        assert foresight.falls(data, prior, prior.act(data)) == falls
+        np.testing.assert_array_equal(data.qpos, before)

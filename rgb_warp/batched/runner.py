@@ -25,6 +25,7 @@ from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE, ReplanSchedule
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
+from rgb_warp.foresight import BatchForesight, decide
 from rgb_warp.guidance import command_limits, guided_commands, guides, lateral_reference
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
@@ -114,6 +115,18 @@ def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
     return WarpWorlds(setup.world, starts, pushes, device), starts
 
 
+def _make_foresight(world: str, setup: Setup, starts, seconds: float, device, dt: float,
+                    decimation: int) -> BatchForesight:
+    """Forecast worlds (two per episode: with the plan, the prior alone) of the batch's engine, and their prior."""
+    starts = [*starts, *starts]
+    if world == "mujoco":
+        worlds = MujocoWorlds(setup.world, starts, [()] * len(starts), forecast=True)
+    else:
+        worlds = WarpWorlds(setup.world, starts, [()] * len(starts), device)
+    prior = RolloutPrior(setup.policy, setup.info.q_default, len(starts), device, row_by_row=device.type == "cpu")
+    return BatchForesight(worlds, prior, BatchGaitClock, seconds, dt, decimation)
+
+
 def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
               backend: str = "mujoco", world: str | None = None, device: str | None = None,
               replan_rate: float = REPLAN_RATE, warm_start: bool = True, robustness: RobustnessConfig | None = None,
@@ -150,11 +163,13 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     steps = int(round(durations.pop() / dt))
     decimation = int(round(POLICY_DT / dt))
     worlds, starts = _make_worlds(world, setup, episodes, device)
-    policy_steps = math.ceil(steps / decimation)
+    robustness = robustness or RobustnessConfig()
+    foresight = robustness.recovery.foresight
+    # the command and line tables reach as far as a forecast from the episode's last step
+    policy_steps = math.ceil((steps + round(foresight / dt)) / decimation) + 1
     commands = _command_table(tasks, policy_steps, dt, device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     active = kind == "rgb" and not tasks[0].cost().empty
-    robustness = robustness or RobustnessConfig()
     if active:
         robustness.check_task(tasks[0])  # before the planner is built; the batch's tasks share their cost terms
     mppi = _batch_planner(setup, tasks, config, backend, device, [ep.seed for ep in episodes]) if active else None
@@ -164,7 +179,10 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
-    loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device)
+    forecasts = _make_foresight(world, setup, starts, foresight, device, dt, decimation) \
+        if active and foresight > 0 else None
+    loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device,
+                 forecasts)
     wall = time.perf_counter()
     loop.run(steps, progress)
     wall = time.perf_counter() - wall
@@ -182,8 +200,11 @@ class _Loop:
     """The batch's control loop (one instance per run_batch)."""
 
     def __init__(self, worlds, prior, planner, gate, commands, guidance, dt, decimation, schedule, warm_start, E,
-                 device):
+                 device, foresight: BatchForesight | None = None):
         self.worlds, self.prior, self.planner, self.gate = worlds, prior, planner, gate
+        self.foresight = foresight
+        self.shielded_until = torch.full((E,), -math.inf, dtype=torch.float64, device=device)
+        self.shielded_steps = torch.zeros(E, dtype=torch.long, device=device)
         self.commands, self.guidance = commands, guidance  # guidance: (GuidanceConfig, lines [K, E], limits) or None
         self.clock = BatchGaitClock(E, device)
         self.dt, self.decimation, self.schedule, self.warm_start = dt, decimation, schedule, warm_start
@@ -224,6 +245,8 @@ class _Loop:
                     self.schedule.planned(t)
                 q_des = blended(self.gate.share.to(self.device), recovering.to(self.device), q_des,
                                 self._apply(latest, t, q_rl), self.gate.config.clip)
+                if self.foresight is not None:
+                    q_des = self._foreseen(i, t, q_des, q_rl, recovering.to(self.device), latest)
             self.time[i] = t
             self.qpos[i], self.vel[i] = qpos, qvel[:, :3]
             self.q_des[i] = q_des.to(self.q_des.device, self.q_des.dtype)
@@ -237,13 +260,39 @@ class _Loop:
         self.worlds.check(self.alive)
 
     def _command(self, k: int, qpos: torch.Tensor, t: float) -> torch.Tensor:
-        """[E, 3] float64 the command each episode's prior gets at policy step k, time t (RLController.act's)."""
+        """[R, 3] float64 the command each episode's prior gets at policy step k, time t (RLController.act's); qpos
+        [R, nq] (R a multiple of E: the forecasts' rows, the episodes repeated)."""
+        copies = qpos.shape[0] // self.E
+        commands = self.commands[k].repeat(copies, 1)
         if self.guidance is None:
-            return self.commands[k]
+            return commands
         config, lines, limits = self.guidance
         asks_gate = config.pushed_max_speed is not None and self.gate.config.speed > 0  # gate off: never pushed
-        pushed = self.gate.pushed(t) if asks_gate else None  # only where it is read
-        return guided_commands(config, self.commands[k], qpos.to(self.device, torch.float64), lines[k], limits, pushed)
+        pushed = self.gate.pushed(t).repeat(copies) if asks_gate else None  # only where it is read
+        return guided_commands(config, commands, qpos.to(self.device, torch.float64), lines[k].repeat(copies), limits,
+                               pushed)
+
+    def _foreseen(self, i: int, t: float, q_des: torch.Tensor, q_rl: torch.Tensor, recovering: torch.Tensor,
+                  latest) -> torch.Tensor:
+        """The executed targets with foresight (RGBController.foreseen, batched): at the prior's steps the forecasts
+        of the episodes recovering from a push decide this policy period."""
+        if i % self.decimation == 0:
+            needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device)
+            if bool(needed.any()):
+                k, share, clip = i // self.decimation, self.gate.share.to(self.device), self.gate.config.clip
+                planned = lambda s, q: blended(share, recovering, q.double(), self._apply(latest, t + s * self.dt, q),
+                                               clip)
+                command_at = lambda s, qpos: self._command(k + s // self.decimation, qpos, t)
+                plan_falls, prior_falls = self.foresight.falls(self.worlds, needed, self.prior, self.clock,
+                                                               torch.cat([q_des, q_rl.double()]), planned, command_at)
+                shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),
+                                         needed & recovering)
+                self.gate.keep_whole_correction(whole)
+                self.shielded_until = torch.where(shielded, torch.full_like(self.shielded_until, t + POLICY_DT - 1e-9),
+                                                  -math.inf)
+        shielded = t < self.shielded_until
+        self.shielded_steps += shielded & self.alive.to(self.device)
+        return torch.where(shielded[:, None], q_rl.double(), q_des)
 
     def _plan(self, t: float, q_rl: torch.Tensor, generation: int, command: torch.Tensor, task_command: torch.Tensor,
               latest):
@@ -288,6 +337,7 @@ class _Loop:
             torch.cuda.synchronize(self.device)
             self.plan_latencies = [start.elapsed_time(end) * 1e-3 for start, end in self._plan_events]
         fall_step, recovery_steps = self.fall_step.cpu().numpy(), self.recovery_steps.cpu().numpy()
+        shielded_steps = self.shielded_steps.cpu().numpy()
         qpos, vel, q_des = (x.cpu().double().numpy() for x in (self.qpos, self.vel, self.q_des))
         stats = torch.stack(self.plan_stats).cpu().numpy() if self.plan_stats else np.zeros((0, self.E, 5))
         out = []
@@ -306,7 +356,8 @@ class _Loop:
                 result.stats = RGBStats(plan_times=[self.plan_times[p] for p in planned],
                                         plan_latencies=[self.plan_latencies[p] for p in planned
                                                         if p < len(self.plan_latencies)],
-                                        recovery_steps=int(recovery_steps[e]))
+                                        recovery_steps=int(recovery_steps[e]),
+                                        shielded_steps=int(shielded_steps[e]))
                 result.planner = PlannerStats(len(planned), int((s[:, 3] == 0).sum()), int(s[:, 1].sum()),
                                               int(s[:, 2].sum()), s[:, 0].tolist(), s[:, 4].tolist())
             out.append(result)

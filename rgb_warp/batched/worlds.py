@@ -26,8 +26,11 @@ class MujocoWorlds:
     name = "mujoco"
     graph_mode = "none"
 
-    def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]]):
-        self.model = model
+    def __init__(self, model: mujoco.MjModel, starts: list[mujoco.MjData], pushes: list[tuple[Push, ...]],
+                 forecast: bool = False):
+        """forecast: worlds of forecasts (rgb_warp.foresight), which flag a non-finite state in ``overflowed``
+        (a fall of the forecast) instead of raising."""
+        self.model, self.forecast = model, forecast
         self.datas = []
         for start in starts:
             data = mujoco.MjData(model)
@@ -38,11 +41,20 @@ class MujocoWorlds:
         # [E, nq], [E, nv] float64, refreshed row by row as the worlds step (read several times per step)
         self.qpos = torch.from_numpy(np.stack([d.qpos for d in self.datas]))
         self.qvel = torch.from_numpy(np.stack([d.qvel for d in self.datas]))
+        self.overflowed = torch.zeros(len(starts), dtype=torch.bool)  # MuJoCo grows its buffers: never, but forecasts
+
+    def load(self, source: MujocoWorlds) -> None:
+        """The state of ``source``'s worlds, repeated to fill these, without their pushes (a forecast's start)."""
+        for r, data in enumerate(self.datas):
+            mujoco.mj_copyData(data, self.model, source.datas[r % len(source.datas)])
+            data.xfrc_applied[:] = 0
+            self.qpos[r], self.qvel[r] = torch.from_numpy(data.qpos), torch.from_numpy(data.qvel)
+        self.overflowed.zero_()
 
     def start_states(self, time: float) -> StartStates:
         return StartStates.from_datas(self.datas, time)
 
-    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float) -> None:
+    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float = 0.0) -> None:
         """One physics step of the live episodes (``t``: the batch's time; each world keeps its own)."""
         ctrl = ctrl.cpu().numpy()
         for e in np.flatnonzero(alive.cpu().numpy()):
@@ -51,7 +63,9 @@ class MujocoWorlds:
             self.pushes[e].apply(data)
             mujoco.mj_step(self.model, data)
             self.qpos[e], self.qvel[e] = torch.from_numpy(data.qpos), torch.from_numpy(data.qvel)
-            if not np.all(np.isfinite(data.qpos)):
+            if self.forecast and not np.all(np.isfinite(data.qpos)):
+                self.overflowed[e] = True
+            elif not np.all(np.isfinite(data.qpos)):
                 raise FloatingPointError(f"episode {e} of the batch: the world simulation produced a non-finite "
                                          f"state at t = {data.time:.3f} s")
 
@@ -173,7 +187,20 @@ class WarpWorlds:
     def start_states(self, time: float) -> StartStates:
         return StartStates(time, self._qpos, self._qvel, self._act, self._warmstart)
 
-    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float) -> None:
+    def load(self, source: WarpWorlds) -> None:
+        """The state of ``source``'s worlds, repeated to fill these, without their pushes (a forecast's start)."""
+        copies = self._qpos.shape[0] // source.qpos.shape[0]
+        with torch.no_grad():
+            for dst, src in ((self._qpos, source._qpos), (self._qvel, source._qvel), (self._act, source._act),
+                             (self._warmstart, source._warmstart), (self._time, source._time)):
+                dst.copy_(src.repeat(copies, *([1] * (src.dim() - 1))))
+            self._xfrc.zero_()
+            self._overflow.zero_()
+            self._frozen_qpos.copy_(self._qpos)
+            self.nonfinite.zero_()
+            self.overflowed.zero_()
+
+    def step(self, ctrl: torch.Tensor, alive: torch.Tensor, t: float = 0.0) -> None:
         self._ctrl.copy_(ctrl)
         xfrc = self._pushes(t, self._qpos)
         if xfrc is not None:

@@ -2,6 +2,7 @@
 plan is applied, and the episode's planner statistics."""
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -11,6 +12,7 @@ import torch
 
 from rgb_warp.backends.base import SimState
 from rgb_warp.controllers.rl import RLController
+from rgb_warp.foresight import EpisodeForesight, decide
 from rgb_warp.mppi import KnotMPPI, Plan, PlannerStats
 from rgb_warp.prediction import StatePredictor
 from rgb_warp.prior import POLICY_DT
@@ -27,6 +29,7 @@ class RGBStats:
     staleness: list[float] = field(default_factory=list)  # simulated age of the applied plan at each step
     stale_steps: int = 0  # steps on the prior alone because the latest plan was older than its horizon
     recovery_steps: int = 0  # steps on the prior alone while the robot recovered from a disturbance
+    shielded_steps: int = 0  # steps on the prior alone because the plan's forecast fell (rgb_warp.foresight)
     # asynchronous mode only
     plan_done_wall: list[float] = field(default_factory=list)  # wall clock at each applied plan's completion
     planner_cycles: list[tuple[float, float, float]] = field(default_factory=list)  # (wait, plan, cycle) wall s
@@ -66,7 +69,7 @@ class RGBController:
     """
 
     def __init__(self, prior: RLController, planners: list[KnotMPPI], active: bool, warm_start: bool = True,
-                 recovery: RecoveryConfig | None = None):
+                 recovery: RecoveryConfig | None = None, foresight: EpisodeForesight | None = None):
         if not planners:
             raise ValueError("an RGB controller needs at least one planner")
         if len({p.device for p in planners}) != 1:
@@ -83,6 +86,8 @@ class RGBController:
                              f"{POLICY_DT} s; got {prior.physics_dt} s")
         self._table_steps = table_steps(self.horizon, self.physics_dt)
         self.gate = RecoveryGate(recovery or RecoveryConfig(), self.physics_dt)
+        self.foresight = foresight
+        self._shielded_until = -math.inf
         guidance = prior.guidance
         # the guidance's pushed speed reads the gate; with the gate off no push is ever known (the prior's flag stays
         # False), so there is nothing to ask it
@@ -109,6 +114,7 @@ class RGBController:
         self.stats = RGBStats()
         self._latest = self._warm = None
         self.gate.reset()
+        self._shielded_until = -math.inf
 
     def recovering(self, data: mujoco.MjData) -> bool:
         """Whether the robot recovers from a push this step (rgb_warp.recovery: the prior, plus the gate's share of
@@ -218,6 +224,24 @@ class RGBController:
         if blend == 0:  # the prior alone: no plan lookup (nor its staleness statistics)
             return q_rl
         return blended(blend, recovering, q_rl, self.apply(applied, t, q_rl, record), self.gate.config.clip)
+
+    def foreseen(self, data: mujoco.MjData, recovering: bool, target: np.ndarray, q_rl: np.ndarray) -> np.ndarray:
+        """The target the world executes with foresight (rgb_warp.foresight; none: ``target``, the executed one):
+        at the prior's steps while recovering from a push, forecasts decide this policy period."""
+        if self.foresight is None or not self.active:
+            return target
+        t = float(data.time)
+        if self.prior.stepped and self.pushed(t):
+            plan_falls = self.foresight.falls(data, self.prior, target, lambda t_, q: self.executed(
+                recovering, self._latest, t_, q, record=False))
+            prior_falls = (plan_falls or recovering) and self.foresight.falls(data, self.prior, q_rl)
+            shielded, whole = decide(*(torch.tensor([x]) for x in (plan_falls, prior_falls, recovering)))
+            self.gate.keep_whole_correction(whole)
+            self._shielded_until = t + POLICY_DT - 1e-9 if bool(shielded[0]) else -math.inf
+        if t < self._shielded_until:
+            self.stats.shielded_steps += 1
+            return q_rl
+        return target
 
     def predicted_state(self, predictor: StatePredictor, state: SimState, steps: int, recovering: bool,
                         applied_at, q_rl: np.ndarray, prior: RLController) -> SimState:

@@ -54,11 +54,12 @@ class SyncRGB(RGBController):
     their way at most (async mode's planner threads): the next starts once one of them took effect. Each plan
     warm-starts from the newest one that took effect, as an async planner's from the newest handed over.
     ``predictor`` (rgb_warp.prediction): each delayed plan starts from the state predicted for when it takes effect.
+    ``foresight`` (rgb_warp.foresight.EpisodeForesight): forecasts decide the executed target after a push.
     """
 
     def __init__(self, prior: RLController, planner: KnotMPPI, active: bool, replan_rate: float = REPLAN_RATE,
                  warm_start: bool = True, recovery=None, plan_delay: float = 0.0,
-                 predictor: StatePredictor | None = None, planners: int = 1):
+                 predictor: StatePredictor | None = None, planners: int = 1, foresight=None):
         check_plan_delay(plan_delay)
         if not (isinstance(planners, int) and planners >= 1) or (planners > 1 and plan_delay == 0):
             raise ValueError(f"planners (plans on their way at once) must be 1, or >= 1 with a plan_delay > 0; got "
@@ -68,7 +69,7 @@ class SyncRGB(RGBController):
         self.predictor = predictor
         self.planners_in_flight = planners
         self._pending: list[tuple[float, AppliedPlan]] = []  # (when it takes effect, the plan), oldest first
-        super().__init__(prior, [planner], active, warm_start, recovery)
+        super().__init__(prior, [planner], active, warm_start, recovery, foresight)
         self.check_prediction(predictor is not None)
         if plan_delay >= self.horizon:
             raise ValueError(f"plan_delay {plan_delay} s is not shorter than the planner's horizon {self.horizon} s: "
@@ -109,4 +110,4 @@ class SyncRGB(RGBController):
             else:
                 self._latest, self._warm = plan, plan.plan
             self.schedule.planned(data.time)
-        return self.executed(recovering, self._latest, data.time, q_rl)
+        return self.foreseen(data, recovering, self.executed(recovering, self._latest, data.time, q_rl), q_rl)

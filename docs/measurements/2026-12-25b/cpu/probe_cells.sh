@@ -1,0 +1,9 @@
+# the shield probe on cells pushed 40 N s from behind, 8 seeds, CPU, episodes engine (+ FLAGS): NAME CELL...
+tag=$1; shift
+for c in "$@"; do
+  read -r prior task phase <<< "${c//:/ }"
+  name=shield_${prior}_${task}_${phase}_$tag
+  python shield_probe.py -- --suite full --phases 8 --engine episodes --seeds 8 --priors $prior \
+    --tasks $task --pushes "forward 40 N s @ phase $phase" ${FLAGS:-} --out $name > $name.log 2>&1
+  echo "$c $tag ${FLAGS:-}: $(grep "^| $prior" $name.log | cut -d'|' -f5-10)"
+done
