@@ -250,13 +250,5 @@ def resolve(run: RunConfig) -> RunConfig:
         if run.loop.engine == "batched":
             raise ValueError("the batched engine does not run the prior-in-the-loop mode: use --engine episodes")
         loop = replace(loop, engine="episodes")
-    check_foresight(run.robustness.recovery.foresight, loop.mode)
+    run.robustness.recovery.foresight_seconds(loop.mode, run.planner.prior_in_loop)  # refused before anything runs
     return replace(run, backend=backend, loop=loop, model=model)
-
-
-def check_foresight(foresight: float, mode: str) -> None:
-    """Recovery foresight (rgb_warp.foresight) runs in the synchronous loop only."""
-    if foresight > 0 and mode != "sync":
-        raise ValueError(f"recovery foresight ({foresight} s) is built for the synchronous loop only (its forecasts "
-                         f"take ~0.1 s of CPU per policy step, which a real-time world cannot wait for): use --mode "
-                         f"sync")

@@ -8,7 +8,7 @@ import torch
 
 from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
-from rgb_warp.config import LoopConfig, PlannerModelConfig, check_foresight, resolve_backend, resolve_loop
+from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, resolve_loop
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
 from rgb_warp.foresight import EpisodeForesight
 from rgb_warp.guidance import EpisodeGuidance, command_limits, guides, lateral_reference
@@ -109,12 +109,11 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     # delay compensation (rgb_warp.prediction): by default on unless the prior is in the loop, where the controller
     # refuses it
     compensate = loop.delay_compensation if loop.delay_compensation is not None else not config.prior_in_loop
-    foresight = robustness.recovery.foresight
+    foresight = robustness.recovery.foresight_seconds(loop.mode, config.prior_in_loop)
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
                        robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None,
                        loop.planner_threads, EpisodeForesight(setup.world, foresight) if foresight > 0 else None)
-    check_foresight(foresight, loop.mode)
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]

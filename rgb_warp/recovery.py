@@ -43,6 +43,12 @@ from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, 
 AXES = ("all", "lateral", "no-forward")
 BLEND_ON = ("all", "forward")
 SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
+AUTO_FORESIGHT = 2.0  # [s] falls after a push from behind came 2-2.8 s after it, the plans' forecasts fell ~1 s ahead
+
+
+def _foresight(text: str) -> float | str:
+    """argparse type: 'auto' or a finite number >= 0."""
+    return "auto" if text == "auto" else nonnegative(text)
 
 
 @dataclass(frozen=True)
@@ -76,17 +82,21 @@ class RecoveryConfig:
                               "keeps the planner's whole correction until the gate closes; inf: never")
     spin_window: float = option(0.2, flags=("--recovery-spin-window",), parse=nonnegative,
                                 help="[s] how soon after the gate opened a spin counts")
-    foresight: float = option(0.0, flags=("--recovery-foresight",), parse=nonnegative,
-                              help="[s] while the robot recovers from a push, forecast this far ahead on the world's "
-                                   "model at every policy step: the prior alone where the plan's forecast falls and "
-                                   "the prior's does not, the whole correction while the gate is open where the "
-                                   "prior's falls (rgb_warp.foresight; sync mode); 0: off")
+    foresight: float | str = option("auto", flags=("--recovery-foresight",), parse=_foresight,
+                                    help="[s] while the robot recovers from a push, forecast this far ahead on the "
+                                         "world's model at every policy step: the prior alone where the plan's "
+                                         "forecast falls and the prior's does not, the whole correction while the "
+                                         "gate is open where the prior's falls (rgb_warp.foresight; sync mode); 0: "
+                                         f"off; auto: {AUTO_FORESIGHT} s in sync mode, off in async mode and with "
+                                         "the prior in the loop")
 
     def __post_init__(self):
-        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold, self.foresight)) \
+        if self.foresight != "auto" and not (isinstance(self.foresight, (int, float)) and math.isfinite(self.foresight)
+                                             and self.foresight >= 0):
+            raise ValueError(f"recovery foresight must be 'auto' or a finite number >= 0 [s], got {self.foresight!r}")
+        if not all(math.isfinite(v) and v >= 0 for v in (self.speed, self.hold, self.noise_hold)) \
                 or not self.time_constant > 0:
-            raise ValueError(f"recovery speed, hold, noise hold and foresight must be finite numbers >= 0 and its time "
-                             f"constant > 0, got {self}")
+            raise ValueError(f"recovery speed, hold and noise hold must be >= 0 and its time constant > 0, got {self}")
         if not (self.spin >= 0 and math.isfinite(self.spin_window) and self.spin_window >= 0):
             raise ValueError(f"recovery spin must be >= 0 (inf: off) and its window >= 0, got {self.spin}, "
                              f"{self.spin_window}")
@@ -98,6 +108,18 @@ class RecoveryConfig:
             raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
         if self.blend_on not in BLEND_ON:
             raise ValueError(f"unknown recovery blend_on {self.blend_on!r}; choose from {BLEND_ON}")
+
+    def foresight_seconds(self, mode: str, prior_in_loop: bool = False) -> float:
+        """How far the forecasts look in a loop of ``mode`` (0: none); refuses foresight where it is not built: an
+        asynchronous loop (its forecasts take ~0.1 s of CPU per policy step, which a real-time world cannot wait
+        for) and the prior-in-the-loop mode (whose world prior follows the plans' command offsets)."""
+        if self.foresight == "auto":
+            return AUTO_FORESIGHT if mode == "sync" and not prior_in_loop else 0.0
+        if self.foresight > 0 and (mode != "sync" or prior_in_loop):
+            where = "the prior-in-the-loop mode" if prior_in_loop else "the asynchronous loop"
+            raise ValueError(f"recovery foresight ({self.foresight} s) is not built for {where}: use --mode sync, "
+                             f"without --prior-in-loop (or --recovery-foresight 0)")
+        return float(self.foresight)
 
 
 class RecoveryGate:

@@ -204,7 +204,8 @@ def test_a_batch_with_foresight_equals_its_episodes(fast_setup):
     batch = run_batch(fast_setup, episodes, "rgb", CONFIG, "mujoco", robustness=robust)
     for s, b in zip(single, batch):
         _assert_same(s, b.trajectory)
-    blind = run_batch(fast_setup, episodes[1:2], "rgb", CONFIG, "mujoco")[0].trajectory
-    assert not np.array_equal(blind.q_des, batch[1].trajectory.q_des[:len(blind.q_des)])
-    np.testing.assert_array_equal(  # unpushed: never forecast
-        run_batch(fast_setup, episodes[:1], "rgb", CONFIG, "mujoco")[0].trajectory.q_des, batch[0].trajectory.q_des)
+    blind = RobustnessConfig(recovery=RecoveryConfig(foresight=0.0))
+    unforeseen = run_batch(fast_setup, episodes[:2], "rgb", CONFIG, "mujoco", robustness=blind)
+    pushed = unforeseen[1].trajectory.q_des
+    assert not np.array_equal(pushed, batch[1].trajectory.q_des[:len(pushed)])
+    np.testing.assert_array_equal(unforeseen[0].trajectory.q_des, batch[0].trajectory.q_des)  # unpushed: never forecast

@@ -14,7 +14,7 @@ from rgb_warp.foresight import EpisodeForesight, decide
 from rgb_warp.guidance import GuidanceConfig
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
-from rgb_warp.recovery import RecoveryConfig, RecoveryGate, blended
+from rgb_warp.recovery import AUTO_FORESIGHT, RecoveryConfig, RecoveryGate, blended
 from rgb_warp.robot import standing_state
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.tasks import get_task
@@ -230,9 +230,14 @@ def test_foresight_shields_where_only_the_plan_falls_and_keeps_the_whole_correct
     gate.update(0.0, torch.zeros(2, 35, dtype=torch.float64), qpos)
     gate.keep_whole_correction(torch.tensor([False, True]))
     assert gate.share.tolist() == [0.5, 1.0]
-    for bad in (-0.1, math.inf, math.nan):
+    for bad in (-0.1, math.inf, math.nan, "often"):
         with pytest.raises(ValueError, match="foresight"):
             RecoveryConfig(foresight=bad)
+    auto = RecoveryConfig()  # 'auto': on in the synchronous loop only, off where it is not built
+    assert (auto.foresight_seconds("sync"), auto.foresight_seconds("async"), auto.foresight_seconds("sync", True)) \
+        == (AUTO_FORESIGHT, 0.0, 0.0)
+    with pytest.raises(ValueError, match="asynchronous"):
+        RecoveryConfig(foresight=1.0).foresight_seconds("async")
 
 
 def test_a_forecast_sees_a_tipping_robot_fall_and_a_standing_one_stand(fast_setup):

@@ -164,7 +164,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     decimation = int(round(POLICY_DT / dt))
     worlds, starts = _make_worlds(world, setup, episodes, device)
     robustness = robustness or RobustnessConfig()
-    foresight = robustness.recovery.foresight
+    foresight = robustness.recovery.foresight_seconds("sync") if kind == "rgb" else 0.0
     # the command and line tables reach as far as a forecast from the episode's last step
     policy_steps = math.ceil((steps + round(foresight / dt)) / decimation) + 1
     commands = _command_table(tasks, policy_steps, dt, device)
