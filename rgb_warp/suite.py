@@ -245,7 +245,9 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
 
 def batches(cases: list[Case], batch_size: int, done=frozenset()) -> list[tuple[str, list[Case]]]:
     """(kind, cases) groups that can run as one batch each: same prior, duration and cost structure; pure RL's
-    first. Episodes in ``done`` are left out (episode_jobs)."""
+    first; within a group the hardest-pushed first (a batch forecasts while any of its episodes recovers from a
+    push, rgb_warp.foresight: the hard pushes together leave the others' batches without). Episodes in ``done``
+    are left out (episode_jobs)."""
     from rgb_warp.batched.runner import cost_signature
 
     groups: dict[tuple, list[Case]] = {}
@@ -254,6 +256,8 @@ def batches(cases: list[Case], batch_size: int, done=frozenset()) -> list[tuple[
         for case in (case for case, k in jobs if k == kind):
             key = (kind, case.prior, case.task.duration, cost_signature(case.task) if kind == "rgb" else ())
             groups.setdefault(key, []).append(case)
+    hardest_push = lambda case: -max((push.impulse_ns for push in case.task.pushes), default=0.0)
+    groups = {key: sorted(group, key=hardest_push) for key, group in groups.items()}  # stable: grid order within
     return [(key[0], group[i:i + batch_size]) for key, group in groups.items()
             for i in range(0, len(group), batch_size)]
 

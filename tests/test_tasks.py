@@ -136,6 +136,22 @@ def test_full_suite_pushes_the_walks_at_evenly_spaced_gait_phases():
         full(1, phases=0)
 
 
+def test_suite_batches_put_the_hardest_pushes_together():
+    from rgb_warp.suite import batches, full, run_key
+
+    cases = full(2)
+    jobs = batches(cases, batch_size=64)
+    assert sorted(run_key(c, kind) for kind, group in jobs for c in group) == \
+        sorted(run_key(c, kind) for c in cases for kind in ("rl", "rgb"))
+    hardest = lambda case: max((p.impulse_ns for p in case.task.pushes), default=0.0)
+    for _, group in jobs:
+        impulses = [hardest(c) for c in group]
+        assert impulses == sorted(impulses, reverse=True)
+    walks = [group for kind, group in jobs if kind == "rgb" and group[0].cell[:2] == ("fastsac", "straight_walk")]
+    hard = [c for c in cases if c.cell[:2] == ("fastsac", "straight_walk") and hardest(c) == 40.0]
+    assert len(hard) == 16 and all(c in walks[0] for c in hard)  # all in the walks' first batch, not spread
+
+
 def test_lateral_error_splits_into_sway_and_drift():
     from rgb_warp.metrics import lateral_split
 
