@@ -10,7 +10,7 @@ from rgb_warp.assets import Assets, ensure_assets, policy_path
 from rgb_warp.backends.base import RolloutBackend
 from rgb_warp.config import LoopConfig, PlannerModelConfig, resolve_backend, resolve_loop
 from rgb_warp.controllers import AsyncRGB, RLController, SyncRGB
-from rgb_warp.foresight import EpisodeForesight
+from rgb_warp.foresight import EpisodeForesight, forecast_model
 from rgb_warp.guidance import EpisodeGuidance, command_limits, guides, lateral_reference
 from rgb_warp.mppi import Gains, KnotMPPI, MPPIConfig
 from rgb_warp.prediction import StatePredictor
@@ -86,6 +86,12 @@ def make_planner(setup: Setup, task: Task, config: MPPIConfig, backend: str = "a
                     task.cost(), setup.gains(), **planner_kwargs)
 
 
+def _foresight(setup: Setup, recovery, seconds: float) -> EpisodeForesight | None:
+    if seconds <= 0:
+        return None
+    return EpisodeForesight(forecast_model(setup.world, setup.planner_model, recovery.foresight_model), seconds)
+
+
 def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | None = None, backend: str = "auto",
                     loop: LoopConfig | None = None, robustness: RobustnessConfig | None = None):
     """'rl': the prior alone; 'rgb': the prior refined by MPPI in the loop's mode (threads: async only), with
@@ -113,7 +119,7 @@ def make_controller(setup: Setup, task: Task, kind: str, planner: MPPIConfig | N
     if loop.mode == "sync":
         return SyncRGB(prior, make_planner(setup, task, config, backend), active, loop.replan_rate, loop.warm_start,
                        robustness.recovery, loop.plan_delay, StatePredictor(setup.world) if compensate else None,
-                       loop.planner_threads, EpisodeForesight(setup.world, foresight) if foresight > 0 else None)
+                       loop.planner_threads, _foresight(setup, robustness.recovery, foresight))
     # each further planner thread has its own noise stream
     planners = [make_planner(setup, task, replace(config, seed=config.seed + 7919 * k), backend)
                 for k in range(loop.planner_threads)]

@@ -18,7 +18,20 @@ import mujoco
 import numpy as np
 import torch
 
+from rgb_warp.batched.worlds import copy_state
 from rgb_warp.loop import FALL_HEIGHT
+from rgb_warp.prior import POLICY_DT
+
+
+def forecast_model(world: mujoco.MjModel, planner: mujoco.MjModel, which: str) -> mujoco.MjModel:
+    """The model the forecasts step (RecoveryConfig.foresight_model): the world's or the planner's (its own
+    timestep: the plan's targets sampled at it, as the planner's rollouts do)."""
+    model = world if which == "world" else planner
+    policy_steps = POLICY_DT / model.opt.timestep
+    if abs(policy_steps - round(policy_steps)) > 1e-9:
+        raise ValueError(f"foresight on the {which}'s model needs its timestep to divide the policy period "
+                         f"({POLICY_DT} s), got {model.opt.timestep} s")
+    return model
 
 
 def decide(plan_falls: torch.Tensor, prior_falls: torch.Tensor, gate_open: torch.Tensor):
@@ -32,6 +45,7 @@ class EpisodeForesight:
     def __init__(self, model: mujoco.MjModel, seconds: float):
         self.model = model
         self.steps = int(round(seconds / model.opt.timestep))
+        self.decimation = int(round(POLICY_DT / model.opt.timestep))  # the forecast prior's steps, at its timestep
         self.data = mujoco.MjData(model)
 
     def falls(self, data: mujoco.MjData, prior, first_target: np.ndarray,
@@ -40,16 +54,15 @@ class EpisodeForesight:
         of ``prior``'s forecaster (RLController.forecaster: the world's prior, not touched), ``planned(t, q_rl)``
         of them until the prior's next step; a forecast that diverges counts as a fall."""
         d = self.data
-        d.time = data.time
-        d.qpos[:], d.qvel[:], d.act[:], d.qacc_warmstart[:] = data.qpos, data.qvel, data.act, data.qacc_warmstart
-        d.xfrc_applied[:] = 0
-        forecaster = prior.forecaster()
+        copy_state(d, data)
+        forecaster = prior.forecaster()  # called just after the prior's step: the next one a policy period on
+        forecaster.decimation, forecaster.step_count = self.decimation, 1
         for k in range(self.steps):
             if k == 0:
                 d.ctrl[:] = first_target
             else:
                 q_rl = forecaster.act(d)
-                d.ctrl[:] = planned(d.time, q_rl) if planned is not None and k < prior.decimation else q_rl
+                d.ctrl[:] = planned(d.time, q_rl) if planned is not None and k < self.decimation else q_rl
             mujoco.mj_step(self.model, d)
             if not (np.all(np.isfinite(d.qpos)) and d.qpos[2] >= FALL_HEIGHT):
                 return True
@@ -60,15 +73,16 @@ class BatchForesight:
     """The batched runner's forecasts for E episodes: 2E forecast worlds of the batch's engine (rows :E with the
     plan, E: the prior alone), the prior batched over them; the same rule and arithmetic as EpisodeForesight."""
 
-    def __init__(self, worlds, prior, clock_type, seconds: float, dt: float, decimation: int):
+    def __init__(self, worlds, prior, clock_type, seconds: float, dt: float):
+        """dt: the forecast model's timestep."""
         self.worlds, self.prior, self.clock_type = worlds, prior, clock_type
-        self.steps, self.dt, self.decimation = int(round(seconds / dt)), dt, decimation
+        self.steps, self.dt, self.decimation = int(round(seconds / dt)), dt, int(round(POLICY_DT / dt))
 
     def falls(self, source, needed: torch.Tensor, prior, clock, first: torch.Tensor, planned, command_at):
         """([E] plan's forecast falls, [E] the prior's) for the ``needed`` [E] episodes of the worlds ``source``:
-        rows :E first execute ``first`` [E, J] then ``planned(s, q_rl)`` until the prior's next step, rows E: the
-        prior's target; ``prior``/``clock`` the batch's (copied, not touched); ``command_at(s, qpos)`` the forecast
-        prior's command at forecast step s."""
+        rows :E first execute ``first`` [E, J] then ``planned(seconds ahead, q_rl)`` until the prior's next step,
+        rows E: the prior's target; ``prior``/``clock`` the batch's (copied, not touched); ``command_at(k, qpos)``
+        the forecast prior's command k policy steps ahead."""
         E = needed.shape[0]
         self.worlds.load(source)
         self.prior.last_action.copy_(prior.last_action.repeat(2, 1))
@@ -80,14 +94,14 @@ class BatchForesight:
         for s in range(self.steps):
             if s % self.decimation == 0 and s > 0:
                 qpos, qvel = self.worlds.qpos, self.worlds.qvel
-                command = command_at(s, qpos)
+                command = command_at(s // self.decimation, qpos)
                 phase = forecast_clock.update(command)
                 q_rl = self.prior.targets(qpos.to(first.device, torch.float32), qvel.to(first.device, torch.float32),
                                           command.float(), phase.float())
             if s == 0:
                 ctrl = first
             elif s < self.decimation:
-                ctrl = torch.cat([planned(s, q_rl[:E]), q_rl[E:].double()])
+                ctrl = torch.cat([planned(s * self.dt, q_rl[:E]), q_rl[E:].double()])
             else:
                 ctrl = q_rl.double()
             self.worlds.step(ctrl.to(self.worlds.device), alive)

@@ -43,6 +43,7 @@ from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, 
 AXES = ("all", "lateral", "no-forward")
 BLEND_ON = ("all", "forward")
 SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
+FORESIGHT_MODELS = ("world", "planner")
 AUTO_FORESIGHT = 2.0  # [s] falls after a push from behind came 2-2.8 s after it, the plans' forecasts fell ~1 s ahead
 
 
@@ -89,6 +90,10 @@ class RecoveryConfig:
                                          "gate is open where the prior's falls (rgb_warp.foresight; sync mode); 0: "
                                          f"off; auto: {AUTO_FORESIGHT} s in sync mode, off in async mode and with "
                                          "the prior in the loop")
+    foresight_model: str = option("world", flags=("--recovery-foresight-model",), choices=FORESIGHT_MODELS,
+                                  help="the model the forecasts step: the world's (simulation only: a robot's "
+                                       "controller has no exact model of it) or the planner's (its timestep must "
+                                       "be the world's)")
 
     def __post_init__(self):
         if self.foresight != "auto" and not (isinstance(self.foresight, (int, float)) and math.isfinite(self.foresight)
@@ -106,6 +111,9 @@ class RecoveryConfig:
             raise ValueError(f"recovery blend must be in [0, 1], got {self.blend}")
         if self.axis not in AXES:
             raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
+        if self.foresight_model not in FORESIGHT_MODELS:
+            raise ValueError(f"unknown recovery foresight model {self.foresight_model!r}; choose from "
+                             f"{FORESIGHT_MODELS}")
         if self.blend_on not in BLEND_ON:
             raise ValueError(f"unknown recovery blend_on {self.blend_on!r}; choose from {BLEND_ON}")
 

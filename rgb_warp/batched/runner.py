@@ -25,7 +25,7 @@ from rgb_warp.controllers.rgb import RGBStats, table_steps
 from rgb_warp.controllers.sync import REPLAN_RATE, ReplanSchedule
 from rgb_warp.costs import CostTerm, TaskCost
 from rgb_warp.factory import Setup, make_backend
-from rgb_warp.foresight import BatchForesight, decide
+from rgb_warp.foresight import BatchForesight, decide, forecast_model
 from rgb_warp.guidance import command_limits, guided_commands, guides, lateral_reference
 from rgb_warp.loop import FALL_HEIGHT, Trajectory, perturbed_start
 from rgb_warp.mppi import KnotMPPI, MPPIConfig, PlannerStats, _host_matrix
@@ -115,16 +115,17 @@ def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
     return WarpWorlds(setup.world, starts, pushes, device), starts
 
 
-def _make_foresight(world: str, setup: Setup, starts, seconds: float, device, dt: float,
-                    decimation: int) -> BatchForesight:
-    """Forecast worlds (two per episode: with the plan, the prior alone) of the batch's engine, and their prior."""
+def _make_foresight(world: str, setup: Setup, starts, seconds: float, which: str, device) -> BatchForesight:
+    """Forecast worlds (two per episode: with the plan, the prior alone) of the batch's engine on the model
+    ``which`` (RecoveryConfig.foresight_model), and their prior."""
     starts = [*starts, *starts]
+    model = forecast_model(setup.world, setup.planner_model, which)
     if world == "mujoco":
-        worlds = MujocoWorlds(setup.world, starts, [()] * len(starts), forecast=True)
+        worlds = MujocoWorlds(model, starts, [()] * len(starts), forecast=True)
     else:
-        worlds = WarpWorlds(setup.world, starts, [()] * len(starts), device)
+        worlds = WarpWorlds(model, starts, [()] * len(starts), device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, len(starts), device, row_by_row=device.type == "cpu")
-    return BatchForesight(worlds, prior, BatchGaitClock, seconds, dt, decimation)
+    return BatchForesight(worlds, prior, BatchGaitClock, seconds, float(model.opt.timestep))
 
 
 def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
@@ -179,7 +180,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
-    forecasts = _make_foresight(world, setup, starts, foresight, device, dt, decimation) \
+    forecasts = _make_foresight(world, setup, starts, foresight, robustness.recovery.foresight_model, device) \
         if active and foresight > 0 else None
     loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device,
                  forecasts)
@@ -280,9 +281,9 @@ class _Loop:
             needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device)
             if bool(needed.any()):
                 k, share, clip = i // self.decimation, self.gate.share.to(self.device), self.gate.config.clip
-                planned = lambda s, q: blended(share, recovering, q.double(), self._apply(latest, t + s * self.dt, q),
-                                               clip)
-                command_at = lambda s, qpos: self._command(k + s // self.decimation, qpos, t)
+                planned = lambda ahead, q: blended(share, recovering, q.double(), self._apply(latest, t + ahead, q),
+                                                   clip)
+                command_at = lambda ahead, qpos: self._command(k + ahead, qpos, t)
                 plan_falls, prior_falls = self.foresight.falls(self.worlds, needed, self.prior, self.clock,
                                                                torch.cat([q_des, q_rl.double()]), planned, command_at)
                 shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),

@@ -34,7 +34,7 @@ class MujocoWorlds:
         self.datas = []
         for start in starts:
             data = mujoco.MjData(model)
-            mujoco.mj_copyData(data, model, start)
+            copy_state(data, start) if forecast else mujoco.mj_copyData(data, model, start)
             self.datas.append(data)
         self.pushes = [PushSchedule(model, p, POLICY_DT, GAIT_PERIOD) for p in pushes]
         self.device = torch.device("cpu")
@@ -46,8 +46,7 @@ class MujocoWorlds:
     def load(self, source: MujocoWorlds) -> None:
         """The state of ``source``'s worlds, repeated to fill these, without their pushes (a forecast's start)."""
         for r, data in enumerate(self.datas):
-            mujoco.mj_copyData(data, self.model, source.datas[r % len(source.datas)])
-            data.xfrc_applied[:] = 0
+            copy_state(data, source.datas[r % len(source.datas)])
             self.qpos[r], self.qvel[r] = torch.from_numpy(data.qpos), torch.from_numpy(data.qvel)
         self.overflowed.zero_()
 
@@ -71,6 +70,13 @@ class MujocoWorlds:
 
     def check(self, alive: torch.Tensor) -> None:
         """(Non-finite states are refused as they happen.)"""
+
+
+def copy_state(dst: mujoco.MjData, src: mujoco.MjData) -> None:
+    """What mj_step starts from (a forecast's model may be the planner's, not the source's), without its pushes."""
+    dst.time = src.time
+    dst.qpos[:], dst.qvel[:], dst.act[:], dst.qacc_warmstart[:] = src.qpos, src.qvel, src.act, src.qacc_warmstart
+    dst.xfrc_applied[:] = 0
 
 
 class DevicePushes:
