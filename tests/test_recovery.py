@@ -181,9 +181,9 @@ def test_clip_bounds_each_joints_kept_correction_while_recovering():
 
 def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup):
     """A 60 N s push: with blend 0.5 and clip 0.05 on every opening the recovering steps execute half the
-    correction within 0.05 rad, in both loops alike (the executed targets bit for bit); blend 1 without a clip is
-    the gate off; the default (a bounded correction on forward openings only) gives this sideways push the prior
-    alone."""
+    correction within 0.05 rad, in both loops alike (the executed targets bit for bit); without foresight (whose
+    forecasts run only while the gate reports a push) blend 1 without a clip is the gate off, and the default
+    blend (a bounded correction on forward openings only) gives this sideways push the prior alone."""
     walk = replace(get_task("straight_walk"), duration=1.6)
     pushed = walk.with_(pushes=(Push.impulse(1.0, 60.0, "left"),))
     config = MPPIConfig(num_samples=8)
@@ -195,14 +195,15 @@ def test_a_blended_gate_acts_alike_in_the_sync_controller_and_a_batch(fast_setup
     batch = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=half)[0]
     assert torch.equal(torch.as_tensor(single.q_des), torch.as_tensor(batch.trajectory.q_des))
     uncapped = GuidanceConfig(pushed_max_speed=None)  # the guidance's pushed speed would tell the two apart
-    ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0), guidance=uncapped)
-    settings = (RobustnessConfig(RecoveryConfig(blend=1.0, blend_on="all", clip=math.inf), uncapped), ungated,
-                RobustnessConfig(recovery=RecoveryConfig(blend=0.0)))
+    ungated = RobustnessConfig(recovery=RecoveryConfig(speed=0.0, foresight=0.0), guidance=uncapped)
+    settings = (RobustnessConfig(RecoveryConfig(blend=1.0, blend_on="all", clip=math.inf, foresight=0.0), uncapped),
+                ungated, RobustnessConfig(recovery=RecoveryConfig(blend=0.0, foresight=0.0)))
     full, off, prior_alone = (run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=r)[0]
                               for r in settings)
     assert torch.equal(torch.as_tensor(full.trajectory.q_des), torch.as_tensor(off.trajectory.q_des))
     assert not torch.equal(torch.as_tensor(batch.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
-    default = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config)[0]
+    blind = RobustnessConfig(recovery=RecoveryConfig(foresight=0.0))
+    default = run_batch(fast_setup, [Episode(pushed, 0)], "rgb", config, robustness=blind)[0]
     assert torch.equal(torch.as_tensor(default.trajectory.q_des), torch.as_tensor(prior_alone.trajectory.q_des))
 
 
