@@ -39,6 +39,7 @@ import torch
 
 from rgb_warp.geometry import heading_cos_sin
 from rgb_warp.options import fraction, nonnegative, nonnegative_or_inf, option, positive
+from rgb_warp.prior import POLICY_DT
 
 AXES = ("all", "lateral", "no-forward")
 BLEND_ON = ("all", "forward")
@@ -90,6 +91,9 @@ class RecoveryConfig:
                                          "gate is open where the prior's falls (rgb_warp.foresight; sync mode); 0: "
                                          f"off; auto: {AUTO_FORESIGHT} s in sync mode, off in async mode and with "
                                          "the prior in the loop")
+    foresight_every: int = option(1, flags=("--recovery-foresight-every",), parse=positive(int),
+                                  help="forecast at every this many policy steps of the episode's clock (a decision "
+                                       "holds until the next; all episodes of a batch forecast together)")
     foresight_model: str = option("world", flags=("--recovery-foresight-model",), choices=FORESIGHT_MODELS,
                                   help="the model the forecasts step: the world's (simulation only: a robot's "
                                        "controller has no exact model of it) or the planner's (its timestep must "
@@ -111,11 +115,18 @@ class RecoveryConfig:
             raise ValueError(f"recovery blend must be in [0, 1], got {self.blend}")
         if self.axis not in AXES:
             raise ValueError(f"unknown recovery axis {self.axis!r}; choose from {AXES}")
+        if not (isinstance(self.foresight_every, int) and self.foresight_every >= 1):
+            raise ValueError(f"recovery foresight_every must be an integer >= 1 (policy steps), got "
+                             f"{self.foresight_every!r}")
         if self.foresight_model not in FORESIGHT_MODELS:
             raise ValueError(f"unknown recovery foresight model {self.foresight_model!r}; choose from "
                              f"{FORESIGHT_MODELS}")
         if self.blend_on not in BLEND_ON:
             raise ValueError(f"unknown recovery blend_on {self.blend_on!r}; choose from {BLEND_ON}")
+
+    def forecasts_at(self, t: float) -> bool:
+        """Whether the policy step at ``t`` is one the forecasts run at (every ``foresight_every``-th)."""
+        return round(t / POLICY_DT) % self.foresight_every == 0
 
     def foresight_seconds(self, mode: str, prior_in_loop: bool = False) -> float:
         """How far the forecasts look in a loop of ``mode`` (0: none); refuses foresight where it is not built: an

@@ -193,12 +193,13 @@ def test_cuda_batch_walks_with_the_plan_captured(fast_setup):
         assert 0.0 < latency < 1e3  # timed on the GPU by CUDA events
 
 
-@pytest.mark.parametrize("model", ["world", "planner"])
-def test_a_batch_with_foresight_equals_its_episodes(fast_setup, model):
-    """Forecasts after a push (rgb_warp.foresight; on the world's model or the planner's, whose timestep differs)
-    decide the same targets in a batch as one by one, and decide something: a push to the left too strong for the
-    prior alone makes the gate keep the whole correction."""
-    robust = RobustnessConfig(recovery=RecoveryConfig(foresight=0.3, foresight_model=model))
+@pytest.mark.parametrize("model,every", [("world", 1), ("planner", 3)])
+def test_a_batch_with_foresight_equals_its_episodes(fast_setup, model, every):
+    """Forecasts after a push (rgb_warp.foresight; on the world's model or the planner's, whose timestep differs;
+    at every policy step or every third) decide the same targets in a batch as one by one, and decide something: a
+    push to the left too strong for the prior alone makes the gate keep the whole correction."""
+    recovery = RecoveryConfig(foresight=0.3, foresight_model=model, foresight_every=every)
+    robust = RobustnessConfig(recovery=recovery)
     walk = WALK.with_(duration=0.7)
     episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.2, 60.0, "left"),)), 1),
                 Episode(walk.with_(pushes=(Push.impulse(0.25, 40.0, "forward"),)), 2)]

@@ -2,6 +2,7 @@
 import math
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -10,7 +11,7 @@ from rgb_warp.batched.runner import Episode, run_batch
 from rgb_warp.config import LoopConfig
 from rgb_warp.disturbances import Push
 from rgb_warp.factory import load_setup, make_controller, planner_options
-from rgb_warp.foresight import EpisodeForesight, decide
+from rgb_warp.foresight import EpisodeForesight, decide, forecast_model
 from rgb_warp.guidance import GuidanceConfig
 from rgb_warp.loop import run_task
 from rgb_warp.mppi import MPPIConfig
@@ -239,20 +240,35 @@ def test_foresight_shields_where_only_the_plan_falls_and_keeps_the_whole_correct
         == (AUTO_FORESIGHT, 0.0, 0.0)
     with pytest.raises(ValueError, match="asynchronous"):
         RecoveryConfig(foresight=1.0).foresight_seconds("async")
+    for bad in (0, 1.5, -2):
+        with pytest.raises(ValueError, match="foresight_every must be an integer >= 1"):
+            RecoveryConfig(foresight_every=bad)
+    with pytest.raises(ValueError, match="unknown recovery foresight model 'oracle'"):
+        RecoveryConfig(foresight_model="oracle")
+    every_fifth = RecoveryConfig(foresight_every=5)
+    assert [every_fifth.forecasts_at(k * 0.02) for k in range(6)] == [True, False, False, False, False, True]
+
+
+def test_foresight_on_a_planner_model_needs_a_timestep_that_divides_the_policy_period(fast_setup):
+    odd = mujoco.MjModel.from_xml_string("<mujoco><option timestep='0.003'/><worldbody/></mujoco>")
+    assert forecast_model(fast_setup.world, fast_setup.planner_model, "planner") is fast_setup.planner_model
+    with pytest.raises(ValueError, match="timestep to divide the policy period"):
+        forecast_model(fast_setup.world, odd, "planner")
 
 
 def test_a_forecast_sees_a_tipping_robot_fall_and_a_standing_one_stand(fast_setup):
-    """The forecast runs the world's model on with the prior alone: a robot tilted 60 deg falls within 1 s, the
-    standing start does not, and the world's state is not touched."""
+    """The forecast runs the world's model (or the planner's) on with the prior alone: a robot tilted 60 deg falls
+    within 1 s, the standing start does not, and the world's state is not touched."""
     task = get_task("stand")
     prior = make_controller(fast_setup, task, "rl")
     standing = standing_state(fast_setup.world)
     tipping = standing_state(fast_setup.world)
     tipping.qpos[3:7] = [np.cos(np.pi / 6), np.sin(np.pi / 6), 0.0, 0.0]
     tipping.qvel[3] = 2.0
-    foresight = EpisodeForesight(fast_setup.world, 1.0)
-    for data, falls in ((standing, False), (tipping, True)):
-        prior.reset(data)
-        before = data.qpos.copy()
-        assert foresight.falls(data, prior, prior.act(data)) == falls
-        np.testing.assert_array_equal(data.qpos, before)
+    for model in (fast_setup.world, fast_setup.planner_model):  # the planner's: its own timestep (0.005 s)
+        foresight = EpisodeForesight(model, 1.0)
+        for data, falls in ((standing, False), (tipping, True)):
+            prior.reset(data)
+            before = data.qpos.copy()
+            assert foresight.falls(data, prior, prior.act(data)) == falls
+            np.testing.assert_array_equal(data.qpos, before)

@@ -277,7 +277,8 @@ class _Loop:
                   latest) -> torch.Tensor:
         """The executed targets with foresight (RGBController.foreseen, batched): at the prior's steps the forecasts
         of the episodes recovering from a push decide this policy period."""
-        if i % self.decimation == 0:
+        every = self.gate.config.foresight_every
+        if i % self.decimation == 0 and self.gate.config.forecasts_at(t):
             needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device)
             if bool(needed.any()):
                 k, share, clip = i // self.decimation, self.gate.share.to(self.device), self.gate.config.clip
@@ -289,8 +290,8 @@ class _Loop:
                 shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),
                                          needed & recovering)
                 self.gate.keep_whole_correction(whole)
-                self.shielded_until = torch.where(shielded, torch.full_like(self.shielded_until, t + POLICY_DT - 1e-9),
-                                                  -math.inf)
+                until = torch.full_like(self.shielded_until, t + every * POLICY_DT - 1e-9)
+                self.shielded_until = torch.where(shielded, until, -math.inf)
         shielded = t < self.shielded_until
         self.shielded_steps += shielded & self.alive.to(self.device)
         return torch.where(shielded[:, None], q_rl.double(), q_des)
