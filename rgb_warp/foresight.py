@@ -8,7 +8,9 @@ state (no push: the controller is not told of one) twice: (a) the world executin
 one policy period, then the prior alone; (b) the prior alone from now. Where (a) falls and (b) does not, the world
 executes the prior alone for that policy period (a shield with the prior as its fallback); where (b) falls while
 the gate is open, the gate keeps the planner's whole correction until it closes (the prior alone is no refuge
-there). Elsewhere nothing changes: an episode never pushed never forecasts.
+there). Elsewhere nothing changes: an episode never pushed never forecasts. Variants (RecoveryConfig): the
+planner's model instead of the world's, at its own timestep; forecasts at every K-th policy step only, a decision
+holding until the next.
 """
 from __future__ import annotations
 

@@ -86,7 +86,7 @@ class RecoveryConfig:
                                 help="[s] how soon after the gate opened a spin counts")
     foresight: float | str = option("auto", flags=("--recovery-foresight",), parse=_foresight,
                                     help="[s] while the robot recovers from a push, forecast this far ahead on the "
-                                         "world's model at every policy step: the prior alone where the plan's "
+                                         "forecast model at the policy steps (below): the prior alone where the plan's "
                                          "forecast falls and the prior's does not, the whole correction while the "
                                          "gate is open where the prior's falls (rgb_warp.foresight; sync mode); 0: "
                                          f"off; auto: {AUTO_FORESIGHT} s in sync mode, off in async mode and with "
@@ -96,8 +96,8 @@ class RecoveryConfig:
                                        "holds until the next; all episodes of a batch forecast together)")
     foresight_model: str = option("world", flags=("--recovery-foresight-model",), choices=FORESIGHT_MODELS,
                                   help="the model the forecasts step: the world's (simulation only: a robot's "
-                                       "controller has no exact model of it) or the planner's (its timestep must "
-                                       "be the world's)")
+                                       "controller has no exact model of it) or the planner's (at its own "
+                                       "timestep, which must divide the policy period)")
 
     def __post_init__(self):
         if self.foresight != "auto" and not (isinstance(self.foresight, (int, float)) and math.isfinite(self.foresight)
