@@ -60,6 +60,9 @@ def main(argv=None) -> int:
                         "e.g. lateral_position.saturation=0.2)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes in <out>/runs.jsonl (a suite cut short, same settings) and run the rest")
+    p.add_argument("--rl-from", type=Path, metavar="FOLDER",
+                   help="take the pure-RL episodes from an earlier suite's folder (its runs.jsonl, else suite.json) "
+                        "of the same grid, and run only RGB: an A/B of RGB settings on the same RL episodes")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
     cluster.add_argument("--ray", action="store_true", help="run the episodes on Ray (local unless --ray-address)")
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
@@ -111,6 +114,9 @@ def main(argv=None) -> int:
         settings["loop"] = asdict(loop)
     try:
         earlier = earlier_runs(out, settings) if args.resume else []
+        if args.rl_from is not None:
+            have = {record_key(r) for r in earlier}
+            earlier += [r for r in rl_runs(args.rl_from, settings) if record_key(r) not in have]
     except ValueError as exc:
         p.error(str(exc))
     wanted = {run_key(case, kind) for case in cases for kind in KINDS}
@@ -124,6 +130,8 @@ def main(argv=None) -> int:
           flush=True)
     if args.resume:
         print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}", flush=True)
+    if args.rl_from is not None:
+        print(f"pure RL: {sum(r['controller'] == 'rl' for r in kept)} episodes kept from {args.rl_from}", flush=True)
     start = time.perf_counter()
 
     partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)
@@ -213,6 +221,28 @@ def earlier_runs(out: Path, settings: dict) -> list[dict]:
         raise ValueError(f"--resume: {out} ran with other settings ({', '.join(changed)} differ)")
     lines = (out / "runs.jsonl").read_text().splitlines()
     return list({record_key(r): r for r in map(json.loads, filter(str.strip, lines))}.values())
+
+
+RL_SETTINGS = ("suite", "seeds", "backend", "phases", "cost_params")  # what a pure-RL episode of a grid depends on
+
+
+def rl_runs(source: Path, settings: dict) -> list[dict]:
+    """The pure-RL episodes of the suite folder ``source``; refused when it ran a grid whose RL episodes differ
+    (RL never sees the planner's or the robustness settings)."""
+    saved = source / "settings.json"
+    if not saved.exists():
+        raise ValueError(f"--rl-from: {source} has no settings.json of an earlier suite")
+    earlier, now = json.loads(saved.read_text()), json.loads(json.dumps(settings, default=str))
+    changed = [k for k in RL_SETTINGS if earlier.get(k) != now.get(k)]
+    if changed:
+        raise ValueError(f"--rl-from: {source} ran another grid ({', '.join(changed)} differ)")
+    if (source / "runs.jsonl").exists():
+        records = [json.loads(line) for line in (source / "runs.jsonl").read_text().splitlines() if line.strip()]
+    elif (source / "suite.json").exists():
+        records = json.loads((source / "suite.json").read_text())["runs"]
+    else:
+        raise ValueError(f"--rl-from: {source} has neither runs.jsonl nor suite.json")
+    return [r for r in records if r["controller"] == "rl"]
 
 
 if __name__ == "__main__":

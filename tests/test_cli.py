@@ -179,6 +179,23 @@ def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
     assert nowhere.returncode == 2 and "--resume needs --out" in nowhere.stderr
 
 
+def test_suite_takes_pure_rl_from_an_earlier_folder_and_refuses_another_grid(tmp_path):
+    """--rl-from: an A/B of an RGB setting on the same RL episodes (only RGB runs); another grid is refused."""
+    first = _evaluate("-N", "8", "--out", str(tmp_path / "a"))
+    assert first.returncode == 0, first.stderr[-2000:]
+    (tmp_path / "a" / "runs.jsonl").unlink()  # a committed folder keeps only suite.json
+    other = _evaluate("-N", "8", "--recovery-blend", "1", "--rl-from", str(tmp_path / "a"),
+                      "--out", str(tmp_path / "b"))
+    assert other.returncode == 0, other.stderr[-2000:]
+    assert "pure RL: 1 episodes kept" in other.stdout and " rl: " not in other.stdout and " rgb: " in other.stdout
+    rl = lambda folder: [r for r in json.loads((folder / "suite.json").read_text())["runs"] if r["controller"] == "rl"]
+    assert rl(tmp_path / "b") == rl(tmp_path / "a")
+    wrong = _evaluate("--backend", "warp", "--rl-from", str(tmp_path / "a"), "--out", str(tmp_path / "c"))
+    assert wrong.returncode == 2 and "ran another grid (backend differ)" in wrong.stderr
+    empty = _evaluate("--rl-from", str(tmp_path / "c"), "--out", str(tmp_path / "d"))
+    assert empty.returncode == 2 and "has no settings.json" in empty.stderr
+
+
 def test_suite_simulates_a_plan_delay_episode_by_episode(tmp_path):
     """--plan-delay runs the suite as async planners would act (episodes engine, compensated by default), records
     the delay with each RGB episode, and is refused by the batched engine and by a resume at another delay."""
