@@ -128,6 +128,10 @@ class RecoveryConfig:
         """Whether the policy step at ``t`` is one the forecasts run at (every ``foresight_every``-th)."""
         return round(t / POLICY_DT) % self.foresight_every == 0
 
+    def shield_end(self, t: float) -> float:
+        """Until when a shield decided at the policy step ``t`` holds: the next step that forecasts."""
+        return t + self.foresight_every * POLICY_DT - 1e-9
+
     def foresight_seconds(self, mode: str, prior_in_loop: bool = False) -> float:
         """How far the forecasts look in a loop of ``mode`` (0: none); refuses foresight where it is not built: an
         asynchronous loop (its forecasts take ~0.1 s of CPU per policy step, which a real-time world cannot wait

@@ -219,8 +219,12 @@ def earlier_runs(out: Path, settings: dict) -> list[dict]:
     if earlier != now:
         changed = sorted(k for k in now if earlier.get(k) != now[k])
         raise ValueError(f"--resume: {out} ran with other settings ({', '.join(changed)} differ)")
-    lines = (out / "runs.jsonl").read_text().splitlines()
-    return list({record_key(r): r for r in map(json.loads, filter(str.strip, lines))}.values())
+    return list({record_key(r): r for r in read_runs(out / "runs.jsonl")}.values())
+
+
+def read_runs(path: Path) -> list[dict]:
+    """The episode records of a runs.jsonl (one JSON object a line)."""
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
 RL_SETTINGS = ("suite", "seeds", "backend", "phases", "cost_params")  # what a pure-RL episode of a grid depends on
@@ -237,7 +241,7 @@ def rl_runs(source: Path, settings: dict) -> list[dict]:
     if changed:
         raise ValueError(f"--rl-from: {source} ran another grid ({', '.join(changed)} differ)")
     if (source / "runs.jsonl").exists():
-        records = [json.loads(line) for line in (source / "runs.jsonl").read_text().splitlines() if line.strip()]
+        records = read_runs(source / "runs.jsonl")
     elif (source / "suite.json").exists():
         records = json.loads((source / "suite.json").read_text())["runs"]
     else:

@@ -109,10 +109,15 @@ def _line_table(tasks: Sequence[Task], starts, policy_steps: int, dt: float, dev
 
 def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
     starts = [perturbed_start(setup.world, ep.seed, ep.joint_noise) for ep in episodes]
-    pushes = [ep.task.pushes for ep in episodes]
+    return _worlds(world, setup.world, starts, [ep.task.pushes for ep in episodes], device), starts
+
+
+def _worlds(world: str, model, starts, pushes, device, forecast: bool = False):
+    """Worlds of the engine ``world``; forecast: MuJoCo's flag a non-finite state instead of raising (Warp's
+    always flag it)."""
     if world == "mujoco":
-        return MujocoWorlds(setup.world, starts, pushes), starts
-    return WarpWorlds(setup.world, starts, pushes, device), starts
+        return MujocoWorlds(model, starts, pushes, forecast=forecast)
+    return WarpWorlds(model, starts, pushes, device)
 
 
 def _make_foresight(world: str, setup: Setup, starts, seconds: float, which: str, device) -> BatchForesight:
@@ -120,10 +125,7 @@ def _make_foresight(world: str, setup: Setup, starts, seconds: float, which: str
     ``which`` (RecoveryConfig.foresight_model), and their prior."""
     starts = [*starts, *starts]
     model = forecast_model(setup.world, setup.planner_model, which)
-    if world == "mujoco":
-        worlds = MujocoWorlds(model, starts, [()] * len(starts), forecast=True)
-    else:
-        worlds = WarpWorlds(model, starts, [()] * len(starts), device)
+    worlds = _worlds(world, model, starts, [()] * len(starts), device, forecast=True)
     prior = RolloutPrior(setup.policy, setup.info.q_default, len(starts), device, row_by_row=device.type == "cpu")
     return BatchForesight(worlds, prior, BatchGaitClock, seconds, float(model.opt.timestep))
 
@@ -277,7 +279,6 @@ class _Loop:
                   latest) -> torch.Tensor:
         """The executed targets with foresight (RGBController.foreseen, batched): at the prior's steps the forecasts
         of the episodes recovering from a push decide this policy period."""
-        every = self.gate.config.foresight_every
         if i % self.decimation == 0 and self.gate.config.forecasts_at(t):
             needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device)
             if bool(needed.any()):
@@ -290,7 +291,7 @@ class _Loop:
                 shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),
                                          needed & recovering)
                 self.gate.keep_whole_correction(whole)
-                until = torch.full_like(self.shielded_until, t + every * POLICY_DT - 1e-9)
+                until = torch.full_like(self.shielded_until, self.gate.config.shield_end(t))
                 self.shielded_until = torch.where(shielded, until, -math.inf)
         shielded = t < self.shielded_until
         self.shielded_steps += shielded & self.alive.to(self.device)

@@ -62,11 +62,11 @@ class MujocoWorlds:
             self.pushes[e].apply(data)
             mujoco.mj_step(self.model, data)
             self.qpos[e], self.qvel[e] = torch.from_numpy(data.qpos), torch.from_numpy(data.qvel)
-            if self.forecast and not np.all(np.isfinite(data.qpos)):
+            if not np.all(np.isfinite(data.qpos)):
+                if not self.forecast:
+                    raise FloatingPointError(f"episode {e} of the batch: the world simulation produced a non-finite "
+                                             f"state at t = {data.time:.3f} s")
                 self.overflowed[e] = True
-            elif not np.all(np.isfinite(data.qpos)):
-                raise FloatingPointError(f"episode {e} of the batch: the world simulation produced a non-finite "
-                                         f"state at t = {data.time:.3f} s")
 
     def check(self, alive: torch.Tensor) -> None:
         """(Non-finite states are refused as they happen.)"""

@@ -231,14 +231,13 @@ class RGBController:
         if self.foresight is None or not self.active:
             return target
         t = float(data.time)
-        every = self.gate.config.foresight_every
         if self.prior.stepped and self.pushed(t) and self.gate.config.forecasts_at(t):
             plan_falls = self.foresight.falls(data, self.prior, target, lambda t_, q: self.executed(
                 recovering, self._latest, t_, q, record=False))
             prior_falls = (plan_falls or recovering) and self.foresight.falls(data, self.prior, q_rl)
             shielded, whole = decide(*(torch.tensor([x]) for x in (plan_falls, prior_falls, recovering)))
             self.gate.keep_whole_correction(whole)
-            self._shielded_until = t + every * POLICY_DT - 1e-9 if bool(shielded[0]) else -math.inf
+            self._shielded_until = self.gate.config.shield_end(t) if bool(shielded[0]) else -math.inf
         if t < self._shielded_until:
             self.stats.shielded_steps += 1
             return q_rl
