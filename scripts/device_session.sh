@@ -67,6 +67,7 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
     suite) IFS=';' read -ra variants <<< "$SUITES"; for v in "${variants[@]}"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --backend warp --engine batched --batch-size ${BATCH:-256} ${v#*:} --out $OUT/$name > $OUT/$name.log 2>&1; echo "-- $v ($(date +%T))"; tail -3 $OUT/$name.log; done ;;
     full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
+    foresight_bench) timeout ${FB_TIMEOUT:-200} python $REPO/scripts/benchmark_foresight.py --sizes ${FB_SIZES:-64 256 1024} --json $OUT/foresight_benchmark.json > $OUT/foresight_bench.log 2>&1; grep -vE "^Warp|^environment" $OUT/foresight_bench.log | tail -8 ;;
     *) echo "unknown step $step" ;;
   esac
 done
