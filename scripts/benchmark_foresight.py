@@ -64,7 +64,7 @@ def measure(setup, E: int, seconds: float, repeats: int, device: torch.device) -
         forecast = lambda: foresight.falls(worlds, alive.to(device), prior, clock, torch.cat([q_rl, q_rl]),
                                            lambda ahead, q: q.double(), lambda k, qpos: command.repeat(2, 1))
         wall = timed(forecast, device, repeats)
-        row[f"forecast_{which}_s"] = wall
+        row[f"forecast_{which}_s"], row[f"forecast_{which}_steps"] = wall, foresight.steps
         row[f"forecast_{which}_per_step_ms"] = 1e3 * wall / foresight.steps
     return row
 
