@@ -12,6 +12,7 @@ import itertools
 import math
 import os
 import re
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -210,22 +211,27 @@ def single_episode_jobs(cases: list[Case], planner_config, backend: str = "mujoc
 
 def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
               engine: str = "episodes", batch_size: int = 64, robustness=None, done=frozenset(),
-              loop: LoopConfig = SYNC) -> list:
+              loop: LoopConfig = SYNC, deadline: float | None = None) -> list:
     """Every case with pure RL and with RGB (less the episodes in ``done``, see episode_jobs); returns the
     metrics of the episodes run. engine 'batched': the cases that can share a batch (prior, duration, cost
     structure) run batch_size at a time (rgb_warp.batched). ``loop``: sync mode, e.g. with a plan_delay
-    (episodes engine only)."""
+    (episodes engine only). ``deadline`` (time.perf_counter's clock): no batch or episode starts after it but the
+    first (one at a time only: a time-limited job stops between them, complete_cases says what is done)."""
     if engine not in ENGINES:
         raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
     check_suite_loop(loop, engine)
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
-        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done)
+        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done, deadline)
     jobs = single_episode_jobs(cases, planner_config, backend, robustness, done, loop)
+    if deadline is not None and workers > 1:
+        raise ValueError("a deadline stops a suite between episodes run one at a time, not in worker processes")
     if workers <= 1:
         results = []
         for job in jobs:
+            if results and _past(deadline):
+                break
             results.append(job.run())
             if progress:
                 progress(len(results), len(jobs), results[-1])
@@ -270,13 +276,15 @@ def batch_jobs(cases: list[Case], planner_config, backend: str = "mujoco", batch
 
 
 def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
-                      progress=None, robustness=None, done=frozenset()) -> list:
-    """The suite's episodes in batches (rgb_warp.batched.run_batch)."""
+                      progress=None, robustness=None, done=frozenset(), deadline: float | None = None) -> list:
+    """The suite's episodes in batches (rgb_warp.batched.run_batch); ``deadline``: see run_suite."""
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
     jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
     total, results = sum(len(job.cases) for job in jobs), []
-    for job in jobs:
+    for k, job in enumerate(jobs):
+        if k > 0 and _past(deadline):
+            break
         for record in job.run():
             results.append(record)
             if progress:
@@ -286,6 +294,18 @@ def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco"
 
 def tracking_key(task: Task) -> str | None:
     return task.tracking[0] if task.tracking and task.costs else None
+
+
+def _past(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() >= deadline
+
+
+def complete_cases(cases: list[Case], runs: list[dict]) -> list[Case]:
+    """The cases of the cells whose every episode (each seed, RL and RGB) is in ``runs``: what a suite stopped
+    early can report."""
+    have = {record_key(r) for r in runs}
+    missing = {case.cell for case in cases for kind in KINDS if run_key(case, kind) not in have}
+    return [case for case in cases if case.cell not in missing]
 
 
 def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:

@@ -19,13 +19,14 @@ from pathlib import Path
 
 from rgb_warp.config import LoopConfig, parse_cost_param
 from rgb_warp.mppi import MPPIConfig
-from rgb_warp.options import add_arguments, from_args, positive
+from rgb_warp.options import add_arguments, from_args, nonnegative, positive
 from rgb_warp.robustness import RobustnessConfig
 from rgb_warp.suite import (
     ENGINES,
     KINDS,
     SUITES,
     SYNC,
+    complete_cases,
     heat_map,
     markdown_table,
     over_the_stride,
@@ -63,6 +64,9 @@ def main(argv=None) -> int:
     p.add_argument("--rl-from", type=Path, metavar="FOLDER",
                    help="take the pure-RL episodes from an earlier suite's folder (its runs.jsonl, else suite.json) "
                         "of the same grid, and run only RGB: an A/B of RGB settings on the same RL episodes")
+    p.add_argument("--stop-after", type=nonnegative, metavar="SECONDS",
+                   help="start no batch (or episode) after this many seconds of the run; the first always runs. "
+                        "The table covers the complete cells; --resume goes on (for time-limited jobs)")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
     cluster.add_argument("--ray", action="store_true", help="run the episodes on Ray (local unless --ray-address)")
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
@@ -90,6 +94,8 @@ def main(argv=None) -> int:
         p.error("--engine batched: the prior-in-the-loop mode runs episode by episode (--engine episodes)")
     if engine == "batched" and args.workers > 1:
         p.error("--workers runs single episodes in processes; the batched engine runs one batch at a time")
+    if args.stop_after is not None and (args.ray or args.workers > 1):
+        p.error("--stop-after: only a run of one batch or episode at a time (not --ray or --workers > 1)")
     if args.suite == "smoke" and args.seeds is not None:
         p.error("--seeds: the smoke suite has one seed")
     if args.phases is not None and args.suite != "full":
@@ -153,11 +159,19 @@ def main(argv=None) -> int:
                                  engine=engine, batch_size=args.batch_size, robustness=robustness, done=done,
                                  loop=loop)
         else:
+            deadline = None if args.stop_after is None else start + args.stop_after
             runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size,
-                             robustness, done, loop)
+                             robustness, done, loop, deadline)
     finally:
         partial.close()
     runs = kept + runs
+    complete = complete_cases(cases, runs)
+    if len(complete) < len(cases):
+        print(f"stopped after --stop-after {args.stop_after:g} s: {len(runs)} of {2 * len(cases)} episodes; "
+              f"--resume --out {out} goes on", flush=True)
+        if not complete:
+            return 0
+        cases = complete
     rows = verdicts(cases, runs)
     table = markdown_table(rows)
     holds = sum(r["holds"] for r in rows)

@@ -179,6 +179,21 @@ def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
     assert nowhere.returncode == 2 and "--resume needs --out" in nowhere.stderr
 
 
+def test_suite_stops_after_its_time_between_batches_and_resumes(tmp_path):
+    """--stop-after: no batch starts after the time (the first always runs); the cells not complete are left out of
+    the table and --resume runs the rest."""
+    stopped = _evaluate("-N", "8", "--stop-after", "0", "--out", str(tmp_path))
+    assert stopped.returncode == 0, stopped.stderr[-2000:]
+    assert "stopped after --stop-after 0 s: 1 of 2 episodes" in stopped.stdout and " rgb: " not in stopped.stdout
+    assert len((tmp_path / "runs.jsonl").read_text().splitlines()) == 1  # pure RL's batch ran first
+    assert not (tmp_path / "suite.md").exists()  # its only cell is not complete
+    resumed = _evaluate("-N", "8", "--stop-after", "0", "--out", str(tmp_path), "--resume")
+    assert resumed.returncode == 0 and "stopped" not in resumed.stdout and " rgb: " in resumed.stdout
+    assert (tmp_path / "suite.md").exists()
+    workers = _evaluate("--stop-after", "60", "--workers", "2", "--out", str(tmp_path))
+    assert workers.returncode == 2 and "--stop-after: only a run of one batch or episode at a time" in workers.stderr
+
+
 def test_suite_takes_pure_rl_from_an_earlier_folder_and_refuses_another_grid(tmp_path):
     """--rl-from: an A/B of an RGB setting on the same RL episodes (only RGB runs); another grid is refused."""
     first = _evaluate("-N", "8", "--out", str(tmp_path / "a"))
