@@ -1,3 +1,6 @@
+import importlib.util
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -36,3 +39,16 @@ def setup(assets):
     from rgb_warp.factory import load_setup
 
     return load_setup("fastsac", assets)
+
+
+@pytest.fixture(scope="session")
+def load_script():
+    """scripts/<name>.py as a module (the scripts are not a package)."""
+    def load(name: str):
+        path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

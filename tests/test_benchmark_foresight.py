@@ -1,24 +1,14 @@
 """The forecast benchmark runs end to end on this machine (plain MuJoCo worlds on a CPU) and writes what it printed."""
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "benchmark_foresight.py"
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("benchmark_foresight", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 @pytest.mark.slow
-def test_benchmark_foresight_times_both_models(tmp_path, capsys):
+def test_benchmark_foresight_times_both_models(tmp_path, capsys, load_script):
     out = tmp_path / "f.json"
-    assert _script().main(["--sizes", "1", "2", "--seconds", "0.04", "--repeats", "1", "--json", str(out)]) == 0
+    script = load_script("benchmark_foresight")
+    assert script.main(["--sizes", "1", "2", "--seconds", "0.04", "--repeats", "1", "--json", str(out)]) == 0
     rows = json.loads(out.read_text())["rows"]
     assert [r["episodes"] for r in rows] == [1, 2] and [r["forecast_worlds"] for r in rows] == [2, 4]
     for r in rows:

@@ -1,4 +1,3 @@
-import importlib.util
 import json
 import subprocess
 import sys
@@ -141,12 +140,10 @@ def test_suite_slices_are_checked_before_anything_runs(tmp_path):
     assert not (tmp_path / "runs.jsonl").exists()
 
 
-def test_suite_cost_params_set_every_task_that_has_the_term(tmp_path):
+def test_suite_cost_params_set_every_task_that_has_the_term(tmp_path, load_script):
     """--cost-param sets a parameter in every task of the slice with that term (the others keep theirs); a term no
     task has, or a bad value, is refused before anything runs."""
-    spec = importlib.util.spec_from_file_location("evaluate", ROOT / "scripts" / "evaluate.py")
-    evaluate = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(evaluate)
+    evaluate = load_script("evaluate")
     cases = evaluate.with_cost_params(full(1), ["lateral_position.saturation=0.2"])
     lanes = [c for c in cases if "lateral_position" in c.task.costs]
     assert lanes and all(c.task.param("lateral_position", "saturation") == 0.2 for c in lanes)
