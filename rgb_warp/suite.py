@@ -293,7 +293,13 @@ def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco"
 
 
 def tracking_key(task: Task) -> str | None:
+    """The metric a cell's verdict reads: the task's first tracking metric (None: no cost, nothing to track)."""
     return task.tracking[0] if task.tracking and task.costs else None
+
+
+def other_metrics(task: Task) -> tuple[str, ...]:
+    """The task's further tracking metrics: shown beside the verdict's (a trade-off shows), not part of it."""
+    return tuple(task.tracking[1:]) if task.costs else ()
 
 
 def _past(deadline: float | None) -> bool:
@@ -314,7 +320,8 @@ def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
     by_key = {record_key(r): r for r in runs}
     for case in cases:
         cell = cells.setdefault(case.cell, {"prior": case.prior, "task": case.task.name, "push": case.push,
-                                            "metric": tracking_key(case.task), "rl": [], "rgb": []})
+                                            "metric": tracking_key(case.task), "others": other_metrics(case.task),
+                                            "rl": [], "rgb": []})
         for kind in KINDS:
             cell[kind].append(by_key[run_key(case, kind)])
     rows = []
@@ -326,6 +333,8 @@ def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
             row[f"{kind}_survived"], row["episodes"] = len(alive), len(episodes)
             values = [e[cell["metric"]] for e in alive] if cell["metric"] else []
             row[f"{kind}_tracking"] = float(np.mean(values)) if values else math.nan
+            row[f"{kind}_others"] = {m: float(np.mean([e[m] for e in alive])) if alive else math.nan
+                                     for m in cell["others"]}
             # how much the executed targets move per 20 ms (metrics.target_step_rms; nan in older runs' records)
             steps = [e.get("target_step_rms", math.nan) for e in alive]
             row[f"{kind}_target_step"] = float(np.mean(steps)) if steps else math.nan
@@ -392,13 +401,16 @@ def stride_table(pooled: list[dict]) -> str:
 
 def markdown_table(rows: list[dict]) -> str:
     lines = ["| prior | task | push | survived RL | survived RGB | p (fewer) | metric | RL | RGB | holds "
-             "| target step RL | target step RGB |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| other metrics, RL / RGB | target step RL | target step RGB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         n = r["episodes"]
+        rl_others, rgb_others = r.get("rl_others", {}), r.get("rgb_others", {})  # older runs' rows: none
+        others = "; ".join(f"{m} {rl_others[m]:.4g} / {rgb_others[m]:.4g}" for m in rl_others) or "-"
         lines.append(f"| {r['prior']} | {r['task']} | {r['push']} | {r['rl_survived']}/{n} | {r['rgb_survived']}/{n}"
                      f" | {_fewer_p_text(r)} | {r['metric'] or '-'} | {r['rl_tracking']:.4g} | "
-                     f"{r['rgb_tracking']:.4g} | {'yes' if r['holds'] else '**no**'} | {r['rl_target_step']:.3f} | "
-                     f"{r['rgb_target_step']:.3f} |")
+                     f"{r['rgb_tracking']:.4g} | {'yes' if r['holds'] else '**no**'} | {others} | "
+                     f"{r['rl_target_step']:.3f} | {r['rgb_target_step']:.3f} |")
     return "\n".join(lines)
 
 

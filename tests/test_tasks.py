@@ -93,8 +93,10 @@ def test_rgb_with_pushes_and_suite_smallest_case(setup):
     rows = verdicts(smoke(), runs)
     assert len(rows) == 1 and rows[0]["episodes"] == 1 and "holds" in rows[0]
     assert 0 < rows[0]["rl_target_step"] < rows[0]["rgb_target_step"]  # RGB's corrections move the targets more
+    heading = f"heading_rmse_deg {rows[0]['rl_others']['heading_rmse_deg']:.4g} / "  # the walk's second metric
     assert markdown_table(rows).splitlines()[2].endswith(
-        f"| {rows[0]['rl_target_step']:.3f} | {rows[0]['rgb_target_step']:.3f} |")
+        f"| {heading}{rows[0]['rgb_others']['heading_rmse_deg']:.4g} | {rows[0]['rl_target_step']:.3f} | "
+        f"{rows[0]['rgb_target_step']:.3f} |")
     assert runs[1]["plans"] > 100 and runs[1]["push"].startswith("left 10 N s")
     batched = run_suite(smoke(), MPPIConfig(num_samples=8), engine="batched")  # the same episodes, batched
     assert [(r["controller"], r["lateral_rmse"], r["plans"] if "plans" in r else None) for r in batched] == \

@@ -1,8 +1,10 @@
 """One episode of a suite's case: the pelvis' x, y and yaw every 0.25 s, with a RobustnessConfig given as a Python
-expression (CPU, plain MuJoCo, sync mode, the defaults otherwise).
+expression and optional cost parameters (CPU, plain MuJoCo, sync mode, the defaults otherwise).
 
     python docs/measurements/2026-12-25d/cpu/case_probe.py robust ppo straight_walk "left 30" 0 rgb "RobustnessConfig()"
     python docs/measurements/2026-12-25d/cpu/case_probe.py full ppo stand "forward 20" 0 rl
+    python docs/measurements/2026-12-25d/cpu/case_probe.py full ppo stand "forward 20" 1 rgb "RobustnessConfig()" \
+        lateral_position.drift_lookahead=0
 """
 import sys
 from dataclasses import replace
@@ -11,6 +13,7 @@ import numpy as np
 import torch
 
 from rgb_warp import suite
+from rgb_warp.config import parse_cost_param
 from rgb_warp.costs import base_yaw
 from rgb_warp.factory import make_controller
 from rgb_warp.guidance import GuidanceConfig  # noqa: F401 (for the expression)
@@ -23,6 +26,8 @@ grid, prior, task, push, seed, kind = *sys.argv[1:5], int(sys.argv[5]), sys.argv
 robustness = eval(sys.argv[7]) if len(sys.argv) > 7 else RobustnessConfig()
 case = next(c for c in suite.SUITES[grid]() if c.prior == prior and c.task.name == task and c.push.startswith(push)
             and c.seed == seed)
+for text in sys.argv[8:]:  # term.param=value, as evaluate.py's --cost-param
+    case = replace(case, task=case.task.with_param(*parse_cost_param(text)))
 setup = suite._setup(prior)
 controller = make_controller(setup, case.task, kind, replace(MPPIConfig(), seed=seed), "mujoco", suite.SYNC,
                              robustness)
