@@ -315,7 +315,8 @@ def complete_cases(cases: list[Case], runs: list[dict]) -> list[Case]:
 
 
 def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
-    """Per cell: survival of RL and RGB, the tracking metric's mean over surviving episodes, and whether it holds."""
+    """Per cell: survival of RL and RGB, the tracking metric's mean over surviving episodes, and whether it holds;
+    the task's other tracking metrics' means beside it (``rl_others``, ``rgb_others``)."""
     cells: dict[tuple, dict] = {}
     by_key = {record_key(r): r for r in runs}
     for case in cases:
@@ -333,8 +334,8 @@ def verdicts(cases: list[Case], runs: list[dict]) -> list[dict]:
             row[f"{kind}_survived"], row["episodes"] = len(alive), len(episodes)
             values = [e[cell["metric"]] for e in alive] if cell["metric"] else []
             row[f"{kind}_tracking"] = float(np.mean(values)) if values else math.nan
-            row[f"{kind}_others"] = {m: float(np.mean([e[m] for e in alive])) if alive else math.nan
-                                     for m in cell["others"]}
+            row[f"{kind}_others"] = {m: float(np.mean([e.get(m, math.nan) for e in alive])) if alive else math.nan
+                                     for m in cell["others"]}  # (a metric older runs' records lack: nan)
             # how much the executed targets move per 20 ms (metrics.target_step_rms; nan in older runs' records)
             steps = [e.get("target_step_rms", math.nan) for e in alive]
             row[f"{kind}_target_step"] = float(np.mean(steps)) if steps else math.nan
