@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 
 from rgb_warp.backends.base import with_index
-from rgb_warp.batched.runner import _make_foresight, _worlds
+from rgb_warp.batched.runner import engine_worlds, make_foresight
 from rgb_warp.factory import load_setup, planner_options
 from rgb_warp.loop import perturbed_start
 from rgb_warp.options import positive
@@ -49,7 +49,7 @@ def timed(fn, device: torch.device, repeats: int) -> float:
 def measure(setup, E: int, seconds: float, repeats: int, device: torch.device) -> dict:
     starts = [perturbed_start(setup.world, seed, 0.02) for seed in range(E)]
     engine = "warp" if device.type == "cuda" else "mujoco"
-    worlds = _worlds(engine, setup.world, starts, [()] * E, device)
+    worlds = engine_worlds(engine, setup.world, starts, [()] * E, device)
     prior = RolloutPrior(setup.policy, setup.info.q_default, E, device, row_by_row=device.type == "cpu")
     clock = BatchGaitClock(E, device)
     command = torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64, device=device).repeat(E, 1)
@@ -60,7 +60,7 @@ def measure(setup, E: int, seconds: float, repeats: int, device: torch.device) -
     row = {"episodes": E, "forecast_worlds": 2 * E, "seconds_ahead": seconds,
            "world_step_s": timed(lambda: worlds.step(q_rl.to(worlds.device), alive), device, 50)}
     for which in FORESIGHT_MODELS:
-        foresight = _make_foresight(engine, setup, starts, seconds, which, device)
+        foresight = make_foresight(engine, setup, starts, seconds, which, device)
         forecast = lambda: foresight.falls(worlds, alive.to(device), prior, clock, torch.cat([q_rl, q_rl]),
                                            lambda ahead, q: q.double(), lambda k, qpos: command.repeat(2, 1))
         wall = timed(forecast, device, repeats)

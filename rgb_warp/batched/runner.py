@@ -109,10 +109,10 @@ def _line_table(tasks: Sequence[Task], starts, policy_steps: int, dt: float, dev
 
 def _make_worlds(world: str, setup: Setup, episodes: Sequence[Episode], device):
     starts = [perturbed_start(setup.world, ep.seed, ep.joint_noise) for ep in episodes]
-    return _worlds(world, setup.world, starts, [ep.task.pushes for ep in episodes], device), starts
+    return engine_worlds(world, setup.world, starts, [ep.task.pushes for ep in episodes], device), starts
 
 
-def _worlds(world: str, model, starts, pushes, device, forecast: bool = False):
+def engine_worlds(world: str, model, starts, pushes, device, forecast: bool = False):
     """Worlds of the engine ``world``; forecast: MuJoCo's flag a non-finite state instead of raising (Warp's
     always flag it)."""
     if world == "mujoco":
@@ -120,12 +120,12 @@ def _worlds(world: str, model, starts, pushes, device, forecast: bool = False):
     return WarpWorlds(model, starts, pushes, device)
 
 
-def _make_foresight(world: str, setup: Setup, starts, seconds: float, which: str, device) -> BatchForesight:
+def make_foresight(world: str, setup: Setup, starts, seconds: float, which: str, device) -> BatchForesight:
     """Forecast worlds (two per episode: with the plan, the prior alone) of the batch's engine on the model
     ``which`` (RecoveryConfig.foresight_model), and their prior."""
     starts = [*starts, *starts]
     model = forecast_model(setup.world, setup.planner_model, which)
-    worlds = _worlds(world, model, starts, [()] * len(starts), device, forecast=True)
+    worlds = engine_worlds(world, model, starts, [()] * len(starts), device, forecast=True)
     prior = RolloutPrior(setup.policy, setup.info.q_default, len(starts), device, row_by_row=device.type == "cpu")
     return BatchForesight(worlds, prior, BatchGaitClock, seconds, float(model.opt.timestep))
 
@@ -182,7 +182,7 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     limits = tuple(x.to(device) for x in command_limits(setup.policy.meta.command_ranges))  # no copy per step
     guidance = (robustness.guidance, _line_table(tasks, starts, policy_steps, dt, device), limits) if guided else None
     gate = RecoveryGate(robustness.recovery, dt)
-    forecasts = _make_foresight(world, setup, starts, foresight, robustness.recovery.foresight_model, device) \
+    forecasts = make_foresight(world, setup, starts, foresight, robustness.recovery.foresight_model, device) \
         if active and foresight > 0 else None
     loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device,
                  forecasts)
