@@ -220,13 +220,13 @@ def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", worker
     if engine not in ENGINES:
         raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
     check_suite_loop(loop, engine)
+    if deadline is not None and workers > 1:
+        raise ValueError("a deadline stops a suite between episodes run one at a time, not in worker processes")
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
         return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done, deadline)
     jobs = single_episode_jobs(cases, planner_config, backend, robustness, done, loop)
-    if deadline is not None and workers > 1:
-        raise ValueError("a deadline stops a suite between episodes run one at a time, not in worker processes")
     if workers <= 1:
         results = []
         for job in jobs:

@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     finally:
         partial.close()
     runs = kept + runs
-    complete = complete_cases(cases, runs)
+    complete = complete_cases(cases, runs) if args.stop_after is not None else cases  # else every cell ran
     if len(complete) < len(cases):
         print(f"stopped after --stop-after {args.stop_after:g} s: {len(runs)} of {2 * len(cases)} episodes; "
               f"--resume --out {out} goes on", flush=True)
