@@ -67,6 +67,9 @@ def main(argv=None) -> int:
     p.add_argument("--stop-after", type=nonnegative, metavar="SECONDS",
                    help="start no batch (or episode) after this many seconds of the run; the first always runs. "
                         "The table covers the complete cells; --resume goes on (for time-limited jobs)")
+    p.add_argument("--report", action="store_true",
+                   help="run nothing: write the table of the cells complete in <out>/runs.jsonl (kept as by "
+                        "--resume: the same settings)")
     cluster = p.add_argument_group("Ray (pip install -e \".[cluster]\"): episodes as Ray tasks, across GPUs")
     cluster.add_argument("--ray", action="store_true", help="run the episodes on Ray (local unless --ray-address)")
     cluster.add_argument("--ray-address", help="a Ray cluster's address (e.g. auto, ray://host:10001)")
@@ -108,6 +111,8 @@ def main(argv=None) -> int:
         p.error(str(exc))
     if args.resume and args.out is None:
         p.error("--resume needs --out: the folder of the suite to go on with")
+    if args.report and args.out is None:
+        p.error("--report needs --out: the folder of the suite to write the table of")
     out = args.out or Path("results") / datetime.now().strftime("suite-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     settings = {"suite": args.suite, "seeds": sorted({c.seed for c in cases}), "planner": asdict(planner),
@@ -119,7 +124,7 @@ def main(argv=None) -> int:
     if loop != SYNC:  # the same
         settings["loop"] = asdict(loop)
     try:
-        earlier = earlier_runs(out, settings) if args.resume else []
+        earlier = earlier_runs(out, settings) if args.resume or args.report else []
         if args.rl_from is not None:
             have = {record_key(r) for r in earlier}
             earlier += [r for r in rl_runs(args.rl_from, settings) if record_key(r) not in have]
@@ -134,11 +139,17 @@ def main(argv=None) -> int:
     delayed = f"; {loop}" if loop != SYNC else ""
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}{delayed}",
           flush=True)
-    if args.resume:
+    if args.resume or args.report:
         print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}", flush=True)
     if args.rl_from is not None:
         print(f"pure RL: {sum(r['controller'] == 'rl' for r in kept)} episodes kept from {args.rl_from}", flush=True)
     start = time.perf_counter()
+    if args.report:
+        complete = complete_cases(cases, kept)
+        print(f"--report: {len(complete)} of {len(cases)} cases complete in {out / 'runs.jsonl'}", flush=True)
+        if not complete:
+            p.error(f"--report: no cell of this grid is complete in {out / 'runs.jsonl'}")
+        return write_results(out, args, complete, kept, planner, robustness, loop, engine, start=None)
 
     partial = (out / "runs.jsonl").open("w")  # every episode as it finishes (kept if the suite is cut short)
     for record in earlier:
@@ -172,11 +183,17 @@ def main(argv=None) -> int:
         if not complete:
             return 0
         cases = complete
+    return write_results(out, args, cases, runs, planner, robustness, loop, engine, start)
+
+
+def write_results(out: Path, args, cases, runs, planner, robustness, loop, engine: str, start: float | None) -> int:
+    """suite.md, suite.json and suite.png of ``cases`` (each complete in ``runs``); ``start``: the run's, for its
+    wall time (None: nothing ran)."""
     rows = verdicts(cases, runs)
     table = markdown_table(rows)
     holds = sum(r["holds"] for r in rows)
-    summary = (f"RGB >= RL in {holds}/{len(rows)} cells; {survival_summary(rows)} "
-               f"({time.perf_counter() - start:.0f} s wall)")
+    wall = "" if start is None else f" ({time.perf_counter() - start:.0f} s wall)"
+    summary = f"RGB >= RL in {holds}/{len(rows)} cells; {survival_summary(rows)}{wall}"
     pooled = over_the_stride(rows)
     if pooled:  # the walks pushed at several gait phases: survival over the whole stride as well
         table += ("\n\nOver the stride (the cells above pooled over their gait phases):\n\n" + stride_table(pooled)

@@ -178,15 +178,24 @@ def test_suite_resumes_a_run_cut_short_and_refuses_other_settings(tmp_path):
 
 def test_suite_stops_after_its_time_between_batches_and_resumes(tmp_path):
     """--stop-after: no batch starts after the time (the first always runs); the cells not complete are left out of
-    the table and --resume runs the rest."""
+    the table and --resume runs the rest; --report writes the table of the complete cells and runs nothing."""
     stopped = _evaluate("-N", "8", "--stop-after", "0", "--out", str(tmp_path))
     assert stopped.returncode == 0, stopped.stderr[-2000:]
     assert "stopped after --stop-after 0 s: 1 of 2 episodes" in stopped.stdout and " rgb: " not in stopped.stdout
     assert len((tmp_path / "runs.jsonl").read_text().splitlines()) == 1  # pure RL's batch ran first
     assert not (tmp_path / "suite.md").exists()  # its only cell is not complete
+    nothing = _evaluate("-N", "8", "--report", "--out", str(tmp_path))
+    assert nothing.returncode == 2 and "--report: no cell of this grid is complete" in nothing.stderr
     resumed = _evaluate("-N", "8", "--stop-after", "0", "--out", str(tmp_path), "--resume")
     assert resumed.returncode == 0 and "stopped" not in resumed.stdout and " rgb: " in resumed.stdout
     assert (tmp_path / "suite.md").exists()
+    runs, table = (tmp_path / "runs.jsonl").read_text(), (tmp_path / "suite.md").read_text()
+    (tmp_path / "suite.md").unlink()
+    report = _evaluate("-N", "8", "--report", "--out", str(tmp_path))  # writes the table again, runs nothing
+    assert report.returncode == 0 and "--report: 1 of 1 cases complete" in report.stdout, report.stderr[-2000:]
+    assert " rl: " not in report.stdout and " rgb: " not in report.stdout
+    assert (tmp_path / "runs.jsonl").read_text() == runs
+    assert (tmp_path / "suite.md").read_text().split("\n\n")[0] == table.split("\n\n")[0]
     workers = _evaluate("--stop-after", "60", "--workers", "2", "--out", str(tmp_path))
     assert workers.returncode == 2 and "--stop-after: only a run of one batch or episode at a time" in workers.stderr
 
