@@ -140,7 +140,8 @@ def main(argv=None) -> int:
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}{delayed}",
           flush=True)
     if args.resume or args.report:
-        print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}", flush=True)
+        others = f" ({len(earlier) - len(kept)} of other cells stay in it)" if len(earlier) > len(kept) else ""
+        print(f"resumed: {len(kept)} episodes kept from {out / 'runs.jsonl'}{others}", flush=True)
     if args.rl_from is not None:
         print(f"pure RL: {sum(r['controller'] == 'rl' for r in kept)} episodes kept from {args.rl_from}", flush=True)
     start = time.perf_counter()
