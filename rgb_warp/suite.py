@@ -172,10 +172,17 @@ class BatchJob:
 
     def run(self) -> list[dict]:
         """The batch (sync mode): the same records as EpisodeJob.run gives, with the batch's labels."""
-        from rgb_warp.batched.runner import Episode, run_batch
+        return self.records(self.prepare().run())
 
-        results = run_batch(_setup(self.cases[0].prior), [Episode(c.task, c.seed) for c in self.cases], self.kind,
-                            self.planner_config, self.backend, robustness=self.robustness)
+    def prepare(self):
+        """The batch built, not run (rgb_warp.batched.PreparedBatch)."""
+        from rgb_warp.batched.runner import Episode, prepare_batch
+
+        return prepare_batch(_setup(self.cases[0].prior), [Episode(c.task, c.seed) for c in self.cases], self.kind,
+                             self.planner_config, self.backend, robustness=self.robustness)
+
+    def records(self, results) -> list[dict]:
+        """The records of the batch's EpisodeResults."""
         return [episode_record(result.trajectory, case.task, result, controller=self.kind, seed=case.seed,
                                policy=case.prior, push=case.push, mode="sync", **result.labels())
                 for case, result in zip(self.cases, results)]
@@ -211,21 +218,26 @@ def single_episode_jobs(cases: list[Case], planner_config, backend: str = "mujoc
 
 def run_suite(cases: list[Case], planner_config, backend: str = "mujoco", workers: int = 1, progress=None,
               engine: str = "episodes", batch_size: int = 64, robustness=None, done=frozenset(),
-              loop: LoopConfig = SYNC, deadline: float | None = None) -> list:
+              loop: LoopConfig = SYNC, deadline: float | None = None, concurrent: int = 1) -> list:
     """Every case with pure RL and with RGB (less the episodes in ``done``, see episode_jobs); returns the
     metrics of the episodes run. engine 'batched': the cases that can share a batch (prior, duration, cost
-    structure) run batch_size at a time (rgb_warp.batched). ``loop``: sync mode, e.g. with a plan_delay
-    (episodes engine only). ``deadline`` (time.perf_counter's clock): no batch or episode starts after it but the
-    first (one at a time only: a time-limited job stops between them, complete_cases says what is done)."""
+    structure) run batch_size at a time (rgb_warp.batched), ``concurrent`` batches at once
+    (rgb_warp.batched.concurrent). ``loop``: sync mode, e.g. with a plan_delay (episodes engine only).
+    ``deadline`` (time.perf_counter's clock): no batch (or group of concurrent batches) or episode starts after it
+    but the first (one at a time only: a time-limited job stops between them, complete_cases says what is
+    done)."""
     if engine not in ENGINES:
         raise ValueError(f"unknown suite engine {engine!r}; choose from {ENGINES}")
     check_suite_loop(loop, engine)
     if deadline is not None and workers > 1:
         raise ValueError("a deadline stops a suite between episodes run one at a time, not in worker processes")
+    if concurrent > 1 and engine != "batched":
+        raise ValueError(f"concurrent batches ({concurrent}) need the batched engine, got engine {engine!r}")
     if engine == "batched":
         if workers > 1:
             raise ValueError("workers run single episodes in processes; the batched engine runs one batch at a time")
-        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done, deadline)
+        return run_suite_batched(cases, planner_config, backend, batch_size, progress, robustness, done, deadline,
+                                 concurrent)
     jobs = single_episode_jobs(cases, planner_config, backend, robustness, done, loop)
     if workers <= 1:
         results = []
@@ -276,19 +288,27 @@ def batch_jobs(cases: list[Case], planner_config, backend: str = "mujoco", batch
 
 
 def run_suite_batched(cases: list[Case], planner_config, backend: str = "mujoco", batch_size: int = 64,
-                      progress=None, robustness=None, done=frozenset(), deadline: float | None = None) -> list:
-    """The suite's episodes in batches (rgb_warp.batched.run_batch); ``deadline``: see run_suite."""
+                      progress=None, robustness=None, done=frozenset(), deadline: float | None = None,
+                      concurrent: int = 1) -> list:
+    """The suite's episodes in batches (rgb_warp.batched.run_batch), ``concurrent`` consecutive batches at once
+    (rgb_warp.batched.run_concurrently); ``deadline``: see run_suite."""
+    from rgb_warp.batched.concurrent import run_concurrently
+
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    if concurrent < 1:
+        raise ValueError(f"concurrent must be >= 1, got {concurrent}")
     jobs = batch_jobs(cases, planner_config, backend, batch_size, robustness, done)
     total, results = sum(len(job.cases) for job in jobs), []
-    for k, job in enumerate(jobs):
+    for k in range(0, len(jobs), concurrent):
         if k > 0 and _past(deadline):
             break
-        for record in job.run():
-            results.append(record)
-            if progress:
-                progress(len(results), total, record)
+        group = jobs[k:k + concurrent]
+        for job, batch_results in zip(group, run_concurrently([job.prepare() for job in group])):
+            for record in job.records(batch_results):
+                results.append(record)
+                if progress:
+                    progress(len(results), total, record)
     return results
 
 

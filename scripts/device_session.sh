@@ -68,6 +68,8 @@ print('fast backend ready (compile or cache) in %.1f s' % (time.perf_counter() -
     batched_suite) timeout ${SUITE_TIMEOUT:-300} python $REPO/scripts/evaluate.py --suite robust --backend warp --engine batched --out $OUT/robust_batched > $OUT/robust_batched.log 2>&1; tail -18 $OUT/robust_batched.log ;;
     suite) IFS=';' read -ra variants <<< "$SUITES"; for v in "${variants[@]}"; do name=${v%%:*}; timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --backend warp --engine batched --batch-size ${BATCH:-256} ${v#*:} --out $OUT/$name > $OUT/$name.log 2>&1; echo "-- $v ($(date +%T))"; tail -3 $OUT/$name.log; done ;;
     full) for prior in ${PRIORS:-fastsac ppo}; do timeout ${SUITE_TIMEOUT:-540} python $REPO/scripts/evaluate.py --suite full --backend warp --engine batched --batch-size ${BATCH:-256} --priors $prior --out $OUT/full_$prior > $OUT/full_$prior.log 2>&1; echo "-- $prior"; tail -4 $OUT/full_$prior.log; done ;;
+    concurrent_bench) timeout ${CB_TIMEOUT:-200} python $REPO/scripts/benchmark_concurrent.py --episodes ${CB_EPISODES:-64} --at-once ${CB_AT_ONCE:-2 4} --json $OUT/concurrent_benchmark.json > $OUT/concurrent_bench.log 2>&1; grep -vE "^Warp|^environment" $OUT/concurrent_bench.log | tail -8 ;;
+    concurrent_test) timeout 200 python -m pytest -q -x -p no:cacheprovider -k "cuda" $REPO/tests/test_concurrent.py > $OUT/concurrent_test.log 2>&1; tail -3 $OUT/concurrent_test.log ;;
     foresight_bench) timeout ${FB_TIMEOUT:-200} python $REPO/scripts/benchmark_foresight.py --sizes ${FB_SIZES:-64 256 1024} --json $OUT/foresight_benchmark.json > $OUT/foresight_bench.log 2>&1; grep -vE "^Warp|^environment" $OUT/foresight_bench.log | tail -8 ;;
     *) echo "unknown step $step" ;;
   esac

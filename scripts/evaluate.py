@@ -52,6 +52,9 @@ def main(argv=None) -> int:
                    help="batched: episodes stepped together (rgb_warp.batched; sync, paper's mode); episodes: one "
                         "at a time; auto: batched unless --prior-in-loop or --workers > 1")
     p.add_argument("--batch-size", type=positive(int), default=64, help="episodes per batch (batched engine)")
+    p.add_argument("--concurrent-batches", type=positive(int), default=1, metavar="K",
+                   help="batched engine: K batches at once, each in its own thread and CUDA stream (a GPU's pushed "
+                        "batches are latency-bound)")
     p.add_argument("--out", type=Path, help="output folder (default results/suite-<date-time>)")
     p.add_argument("--priors", nargs="+", help="only these priors")
     p.add_argument("--tasks", nargs="+", help="only these tasks (names as in suite.md, e.g. turn_+0.50 squat)")
@@ -97,6 +100,8 @@ def main(argv=None) -> int:
         p.error("--engine batched: the prior-in-the-loop mode runs episode by episode (--engine episodes)")
     if engine == "batched" and args.workers > 1:
         p.error("--workers runs single episodes in processes; the batched engine runs one batch at a time")
+    if args.concurrent_batches > 1 and (engine != "batched" or args.ray):
+        p.error("--concurrent-batches: only the batched engine run here (not --engine episodes or --ray)")
     if args.stop_after is not None and (args.ray or args.workers > 1):
         p.error("--stop-after: only a run of one batch or episode at a time (not --ray or --workers > 1)")
     if args.suite == "smoke" and args.seeds is not None:
@@ -135,7 +140,8 @@ def main(argv=None) -> int:
     (out / "settings.json").write_text(json.dumps(settings, indent=1, default=str))
     done = frozenset(record_key(r) for r in kept)
     where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
-        (f" (batches of {args.batch_size})" if engine == "batched" else "")
+        (f" (batches of {args.batch_size}" + (f", {args.concurrent_batches} at once" if args.concurrent_batches > 1
+                                                else "") + ")" if engine == "batched" else "")
     delayed = f"; {loop}" if loop != SYNC else ""
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}{delayed}",
           flush=True)
@@ -173,7 +179,7 @@ def main(argv=None) -> int:
         else:
             deadline = None if args.stop_after is None else start + args.stop_after
             runs = run_suite(cases, planner, args.backend, args.workers, progress, engine, args.batch_size,
-                             robustness, done, loop, deadline)
+                             robustness, done, loop, deadline, args.concurrent_batches)
     finally:
         partial.close()
     runs = kept + runs

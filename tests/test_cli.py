@@ -137,6 +137,8 @@ def test_suite_slices_are_checked_before_anything_runs(tmp_path):
     assert elsewhere.returncode == 2 and "--phases: only the full suite" in elsewhere.stderr
     too_fine = _evaluate("--phases", "51", "--out", str(tmp_path), suite="full")
     assert too_fine.returncode == 2 and "phases must be 1 to 50 (the policy steps of a gait period)" in too_fine.stderr
+    apart = _evaluate("--concurrent-batches", "2", "--engine", "episodes", "--out", str(tmp_path))
+    assert apart.returncode == 2 and "--concurrent-batches: only the batched engine" in apart.stderr
     assert not (tmp_path / "runs.jsonl").exists()
 
 

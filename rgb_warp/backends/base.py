@@ -1,6 +1,7 @@
 """The rollout-backend protocol: what a planner may ask of a physics engine."""
 from __future__ import annotations
 
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -9,6 +10,11 @@ from typing import Any
 import mujoco
 import numpy as np
 import torch
+
+# Warp's current stream is one per device, shared by all threads: code that sets it (an eager launch, a graph
+# capture) holds this lock, and graph launches name their stream, so that batches or planners in several threads
+# never launch onto each other's streams.
+WARP_STREAM_LOCK = threading.RLock()
 
 
 def with_index(device: torch.device) -> torch.device:

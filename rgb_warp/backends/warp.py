@@ -20,7 +20,14 @@ wp.config.log_level = wp.LOG_WARNING  # no init banner, no line per compiled mod
 import mujoco_warp as mjw  # noqa: E402, I001
 
 from rgb_warp import kernels  # noqa: E402
-from rgb_warp.backends.base import Rollout, RolloutBackend, SimState, StartStates, per_rollout  # noqa: E402
+from rgb_warp.backends.base import (  # noqa: E402
+    WARP_STREAM_LOCK,
+    Rollout,
+    RolloutBackend,
+    SimState,
+    StartStates,
+    per_rollout,
+)
 
 # Overflows that make a world's physics wrong (solver iteration limits are not among them).
 BUFFER_OVERFLOWS = int(
@@ -145,7 +152,7 @@ class WarpBackend(RolloutBackend):
         """One graph per span of steps (the whole horizon; or each chunk of the prior-in-the-loop mode)."""
         gc.collect()  # an unreachable older CUDA graph must not be destroyed during this capture
         try:
-            with wp.ScopedDevice(self.wp_device):
+            with WARP_STREAM_LOCK, wp.ScopedDevice(self.wp_device):
                 for start, stop in spans:
                     self._launch_steps(start, stop)  # compile and warm up outside the capture
                     wp.synchronize_device(self.wp_device)
@@ -179,7 +186,9 @@ class WarpBackend(RolloutBackend):
             for generator in generators:  # the seeded noise generators advance on each replay
                 graph.register_generator_state(generator)
             wp_stream = wp.stream_from_torch(stream)  # one Warp stream object: it carries the capture state
-            with wp.ScopedStream(wp_stream), torch.cuda.graph(graph, stream=stream):
+            # thread_local: other threads' batches or planners go on with their own streams meanwhile
+            with WARP_STREAM_LOCK, wp.ScopedStream(wp_stream), \
+                    torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
                 wp.capture_begin(stream=wp_stream, force_module_load=False, external=True)
                 self._capturing = True
                 try:
@@ -232,8 +241,13 @@ class WarpBackend(RolloutBackend):
         if self.device.type == "cuda" and self._capturing:
             self._launch_steps(start, stop)  # inside the caller's capture: keep Warp's (capturing) scoped stream
         elif self.device.type == "cuda":
-            with wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device))):
-                self._launch(start, stop)
+            stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            graph = self.graphs.get((start, stop))
+            if graph is not None:
+                wp.capture_launch(graph, stream=stream)  # by name, see WARP_STREAM_LOCK
+            else:
+                with WARP_STREAM_LOCK, wp.ScopedStream(stream):
+                    self._launch_steps(start, stop)
         else:
             with _CPU_LAUNCH_LOCK, wp.ScopedDevice(self.wp_device):
                 self._launch(start, stop)

@@ -140,6 +140,40 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
     GPU, else mujoco). The episodes must share a duration and cost structure (batched_cost); planner.seed is
     replaced by each episode's seed; ``robustness``: as make_controller's (the recovery gate; RGB's lateral
     command guidance). The prior-in-the-loop mode is not batched."""
+    return prepare_batch(setup, episodes, kind, planner, backend, world, device, replan_rate, warm_start,
+                         robustness).run(progress)
+
+
+@dataclass
+class PreparedBatch:
+    """A batch built (worlds, prior, planner, forecasts; CUDA graphs captured) and not yet run: run_batch in two
+    halves, so that several batches can be built one after the other and then run at once (run_concurrently)."""
+
+    loop: _Loop
+    steps: int
+    backend: str
+    graph_mode: str
+    device: torch.device
+
+    @property
+    def eager_warp_worlds(self) -> bool:
+        """Whether its MuJoCo Warp worlds or forecast worlds step without a CUDA graph (their capture failed)."""
+        worlds = [self.loop.worlds] + ([self.loop.foresight.worlds] if self.loop.foresight is not None else [])
+        return any(w.name == "warp" and w.graph_mode == "none" for w in worlds)
+
+    def run(self, progress=None) -> list[EpisodeResult]:
+        """The batch's episodes (on torch's current CUDA stream, which its Warp launches follow)."""
+        wall = time.perf_counter()
+        self.loop.run(self.steps, progress)
+        wall = time.perf_counter() - wall
+        return self.loop.results(wall, self.backend, self.graph_mode)
+
+
+def prepare_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", planner: MPPIConfig | None = None,
+                  backend: str = "mujoco", world: str | None = None, device: str | None = None,
+                  replan_rate: float = REPLAN_RATE, warm_start: bool = True,
+                  robustness: RobustnessConfig | None = None) -> PreparedBatch:
+    """Everything of run_batch before its loop (the same arguments and checks)."""
     episodes = list(episodes)
     if not episodes:
         raise ValueError("run_batch needs at least one episode")
@@ -186,10 +220,8 @@ def run_batch(setup: Setup, episodes: Sequence[Episode], kind: str = "rgb", plan
         if active and foresight > 0 else None
     loop = _Loop(worlds, prior, mppi, gate, commands, guidance, dt, decimation, schedule, warm_start, E, device,
                  forecasts)
-    wall = time.perf_counter()
-    loop.run(steps, progress)
-    wall = time.perf_counter() - wall
-    return loop.results(wall, backend if mppi is not None else "", mppi.graph_mode if mppi is not None else "")
+    return PreparedBatch(loop, steps, backend if mppi is not None else "", mppi.graph_mode if mppi is not None else "",
+                         device)
 
 
 def _batch_planner(setup: Setup, tasks, config: MPPIConfig, backend: str, device, seeds) -> KnotMPPI:

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import torch
 
-from rgb_warp.backends.base import StartStates
+from rgb_warp.backends.base import WARP_STREAM_LOCK, StartStates
 from rgb_warp.costs import base_yaw
 from rgb_warp.disturbances import Push, PushSchedule
 from rgb_warp.prior import GAIT_PERIOD, POLICY_DT
@@ -166,7 +166,7 @@ class WarpWorlds:
     def _capture(self):
         wp = self._wp
         gc.collect()  # an unreachable older graph must not be freed during this capture
-        with wp.ScopedDevice(self.wp_device):
+        with WARP_STREAM_LOCK, wp.ScopedDevice(self.wp_device):
             self._mjw.step(self.m, self.d)  # compile and warm up outside the capture
             wp.synchronize_device(self.wp_device)
             try:
@@ -211,11 +211,12 @@ class WarpWorlds:
         xfrc = self._pushes(t, self._qpos)
         if xfrc is not None:
             self._xfrc.copy_(xfrc)
-        with self._wp.ScopedDevice(self.wp_device), self._torch_stream():
-            if self._graph is not None:
-                self._wp.capture_launch(self._graph)
+        with self._wp.ScopedDevice(self.wp_device):
+            if self._graph is not None:  # on its stream by name: Warp's current stream is shared by all threads
+                self._wp.capture_launch(self._graph, stream=self._warp_stream())
             else:
-                self._mjw.step(self.m, self.d)
+                with WARP_STREAM_LOCK, self._torch_stream():
+                    self._mjw.step(self.m, self.d)
         # a fallen episode's world stands still (its robot lies where it fell; its state stays finite)
         still = alive[:, None]
         self._qpos.copy_(torch.where(still, self._qpos, self._frozen_qpos))
@@ -225,14 +226,20 @@ class WarpWorlds:
         self.nonfinite |= alive & ~torch.isfinite(self._qpos).all(1)
         self.overflowed |= alive & ((self._overflow & self._overflow_mask) != 0)
 
-    def _torch_stream(self):
-        """Warp on torch's current stream (ordered after the torch copies before it; no event per step)."""
+    def _warp_stream(self):
+        """The Warp stream of torch's current stream (ordered after the torch copies before it; no event per step);
+        None on the CPU."""
         if self.device.type != "cuda":
-            return contextlib.nullcontext()
+            return None
         torch_stream = torch.cuda.current_stream(self.device)
         if self._stream is None or self._stream[0] != torch_stream.cuda_stream:
             self._stream = (torch_stream.cuda_stream, self._wp.stream_from_torch(torch_stream))
-        return self._wp.ScopedStream(self._stream[1], sync_enter=False)
+        return self._stream[1]
+
+    def _torch_stream(self):
+        """Warp's launches on torch's current stream (eager steps)."""
+        stream = self._warp_stream()
+        return contextlib.nullcontext() if stream is None else self._wp.ScopedStream(stream, sync_enter=False)
 
     def check(self, alive: torch.Tensor) -> None:
         """Raise if a live episode's world went non-finite or overflowed its contact buffers (one host sync)."""
