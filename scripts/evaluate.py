@@ -139,9 +139,9 @@ def main(argv=None) -> int:
     kept = [r for r in earlier if record_key(r) in wanted]  # others (e.g. another prior's) stay in the file
     (out / "settings.json").write_text(json.dumps(settings, indent=1, default=str))
     done = frozenset(record_key(r) for r in kept)
+    at_once = f", {args.concurrent_batches} at once" if args.concurrent_batches > 1 else ""
     where = ("on Ray" if args.ray else f"{args.workers} workers") + f", engine {engine}" + \
-        (f" (batches of {args.batch_size}" + (f", {args.concurrent_batches} at once" if args.concurrent_batches > 1
-                                                else "") + ")" if engine == "batched" else "")
+        (f" (batches of {args.batch_size}{at_once})" if engine == "batched" else "")
     delayed = f"; {loop}" if loop != SYNC else ""
     print(f"suite {args.suite}: {len(cases)} cases x (RL, RGB), {where}; planner {planner}; {robustness}{delayed}",
           flush=True)
