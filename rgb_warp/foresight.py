@@ -10,7 +10,8 @@ executes the prior alone for that policy period (a shield with the prior as its 
 the gate is open, the gate keeps the planner's whole correction until it closes (the prior alone is no refuge
 there). Elsewhere nothing changes: an episode never pushed never forecasts. Variants (RecoveryConfig): the
 planner's model instead of the world's, at its own timestep; forecasts at every K-th policy step only, a decision
-holding until the next.
+holding until the next; a shield that holds while the gate stays open (``foresight_shield`` 'window': no flipping
+between the prior alone and the blend within one recovery, and no forecasts meanwhile).
 """
 from __future__ import annotations
 

@@ -45,6 +45,7 @@ AXES = ("all", "lateral", "no-forward")
 BLEND_ON = ("all", "forward")
 SPIN_FILTER = 0.02  # [s] the yaw rate's average the spin is measured on: the raw one jumps at every foot strike
 FORESIGHT_MODELS = ("world", "planner")
+FORESIGHT_SHIELDS = ("step", "window")
 AUTO_FORESIGHT = 2.0  # [s] falls after a push from behind came 2-2.8 s after it, the plans' forecasts fell ~1 s ahead
 
 
@@ -94,6 +95,10 @@ class RecoveryConfig:
     foresight_every: int = option(1, flags=("--recovery-foresight-every",), parse=positive(int),
                                   help="forecast at every this many policy steps of the episode's clock (a decision "
                                        "holds until the next; all episodes of a batch forecast together)")
+    foresight_shield: str = option("step", flags=("--recovery-foresight-shield",), choices=FORESIGHT_SHIELDS,
+                                   help="how long the prior alone holds where the plan's forecast fell and the "
+                                        "prior's did not: 'step', until the next forecast; 'window', while the gate "
+                                        "stays open (no forecasts meanwhile), then per step")
     foresight_model: str = option("world", flags=("--recovery-foresight-model",), choices=FORESIGHT_MODELS,
                                   help="the model the forecasts step: the world's (simulation only: a robot's "
                                        "controller has no exact model of it) or the planner's (at its own "
@@ -121,6 +126,9 @@ class RecoveryConfig:
         if self.foresight_model not in FORESIGHT_MODELS:
             raise ValueError(f"unknown recovery foresight model {self.foresight_model!r}; choose from "
                              f"{FORESIGHT_MODELS}")
+        if self.foresight_shield not in FORESIGHT_SHIELDS:
+            raise ValueError(f"unknown recovery foresight shield {self.foresight_shield!r}; choose from "
+                             f"{FORESIGHT_SHIELDS}")
         if self.blend_on not in BLEND_ON:
             raise ValueError(f"unknown recovery blend_on {self.blend_on!r}; choose from {BLEND_ON}")
 
@@ -128,9 +136,15 @@ class RecoveryConfig:
         """Whether the policy step at ``t`` is one the forecasts run at (every ``foresight_every``-th)."""
         return round(t / POLICY_DT) % self.foresight_every == 0
 
-    def shield_end(self, t: float) -> float:
-        """Until when a shield decided at the policy step ``t`` holds: the next step that forecasts."""
-        return t + self.foresight_every * POLICY_DT - 1e-9
+    def shield_end(self, t: float, recovering=False):
+        """Until when a shield decided at the policy step ``t`` holds: the next step that forecasts; with the
+        'window' shield, where the gate is open (``recovering``: a bool, or an [E] tensor), inf: until it closes."""
+        end = t + self.foresight_every * POLICY_DT - 1e-9
+        if self.foresight_shield != "window":
+            return end
+        if isinstance(recovering, torch.Tensor):
+            return torch.where(recovering, math.inf, end).double()
+        return math.inf if recovering else end
 
     def foresight_seconds(self, mode: str, prior_in_loop: bool = False) -> float:
         """How far the forecasts look in a loop of ``mode`` (0: none); refuses foresight where it is not built: an

@@ -193,12 +193,13 @@ def test_cuda_batch_walks_with_the_plan_captured(fast_setup):
         assert 0.0 < latency < 1e3  # timed on the GPU by CUDA events
 
 
-@pytest.mark.parametrize("model,every", [("world", 1), ("planner", 3)])
-def test_a_batch_with_foresight_equals_its_episodes(fast_setup, model, every):
+@pytest.mark.parametrize("model,every,shield", [("world", 1, "step"), ("planner", 3, "step"), ("world", 1, "window")])
+def test_a_batch_with_foresight_equals_its_episodes(fast_setup, model, every, shield):
     """Forecasts after a push (rgb_warp.foresight; on the world's model or the planner's, whose timestep differs;
-    at every policy step or every third) decide the same targets in a batch as one by one, and decide something: a
-    push to the left too strong for the prior alone makes the gate keep the whole correction."""
-    recovery = RecoveryConfig(foresight=0.3, foresight_model=model, foresight_every=every)
+    at every policy step or every third; a shield per step or for the gate's window) decide the same targets in a
+    batch as one by one, and decide something: a push to the left too strong for the prior alone makes the gate
+    keep the whole correction."""
+    recovery = RecoveryConfig(foresight=0.3, foresight_model=model, foresight_every=every, foresight_shield=shield)
     robust = RobustnessConfig(recovery=recovery)
     walk = WALK.with_(duration=0.7)
     episodes = [Episode(walk, 0), Episode(walk.with_(pushes=(Push.impulse(0.2, 60.0, "left"),)), 1),
@@ -212,3 +213,39 @@ def test_a_batch_with_foresight_equals_its_episodes(fast_setup, model, every):
     pushed = unforeseen[1].trajectory.q_des
     assert not np.array_equal(pushed, batch[1].trajectory.q_des[:len(pushed)])
     np.testing.assert_array_equal(unforeseen[0].trajectory.q_des, batch[0].trajectory.q_des)  # unpushed: never forecast
+
+
+def test_a_window_shield_holds_while_the_gate_is_open(fast_setup, monkeypatch):
+    """The shields' bookkeeping in both engines, with the forecasts made to say 'the plan falls, the prior does
+    not' at the first forecast after the push only: a 'step' shield holds one policy period and forecasts go on;
+    a 'window' shield holds until the gate closes, with no forecasts meanwhile. A batch equals its episode."""
+    from rgb_warp.foresight import BatchForesight, EpisodeForesight
+
+    calls = []
+
+    def episode_falls(self, data, prior, first_target, planned=None):
+        calls.append("episode")
+        return len(calls) == 1  # the first (the plan's) forecast falls; the prior's and all later ones do not
+
+    def batch_falls(self, source, needed, prior, clock, first, planned, command_at):
+        calls.append("batch")
+        first_call = torch.full_like(needed, len(calls) == 1)
+        return needed & first_call, torch.zeros_like(needed)
+
+    monkeypatch.setattr(EpisodeForesight, "falls", episode_falls)
+    monkeypatch.setattr(BatchForesight, "falls", batch_falls)
+    pushed = [Episode(WALK.with_(duration=0.8, pushes=(Push.impulse(0.2, 40.0, "forward"),)), 0)]
+    shielded, forecasts = {}, {}
+    for shield in ("step", "window"):
+        robust = RobustnessConfig(recovery=RecoveryConfig(foresight=0.3, foresight_shield=shield))
+        calls.clear()
+        single = _one_by_one(fast_setup, pushed, "rgb", robustness=robust)[0]
+        episode_calls = len(calls)
+        calls.clear()
+        batch = run_batch(fast_setup, pushed, "rgb", CONFIG, "mujoco", robustness=robust)[0]
+        _assert_same(single, batch.trajectory)
+        shielded[shield], forecasts[shield] = batch.stats.shielded_steps, len(calls)
+        assert episode_calls == 2 * len(calls) or shield == "window"  # the episode forecasts plan and prior apart
+        assert batch.stats.recovery_steps > shielded[shield] > 0
+    assert shielded["step"] == round(POLICY_DT / fast_setup.world.opt.timestep)  # one policy period
+    assert shielded["window"] > shielded["step"] and forecasts["window"] < forecasts["step"]

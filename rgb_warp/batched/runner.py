@@ -311,8 +311,11 @@ class _Loop:
                   latest) -> torch.Tensor:
         """The executed targets with foresight (RGBController.foreseen, batched): at the prior's steps the forecasts
         of the episodes recovering from a push decide this policy period."""
+        window = torch.isposinf(self.shielded_until)  # 'window' shields: until the gate's window ends, no forecasts
+        self.shielded_until = torch.where(window & ~recovering, -math.inf, self.shielded_until)
         if i % self.decimation == 0 and self.gate.config.forecasts_at(t):
-            needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device)
+            needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device) & \
+                ~torch.isposinf(self.shielded_until)
             if bool(needed.any()):
                 k, share, clip = i // self.decimation, self.gate.share.to(self.device), self.gate.config.clip
                 planned = lambda ahead, q: blended(share, recovering, q.double(), self._apply(latest, t + ahead, q),
@@ -323,8 +326,8 @@ class _Loop:
                 shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),
                                          needed & recovering)
                 self.gate.keep_whole_correction(whole)
-                until = torch.full_like(self.shielded_until, self.gate.config.shield_end(t))
-                self.shielded_until = torch.where(shielded, until, -math.inf)
+                until = torch.full_like(self.shielded_until, 0.0) + self.gate.config.shield_end(t, recovering)
+                self.shielded_until = torch.where(shielded, until, torch.where(needed, -math.inf, self.shielded_until))
         shielded = t < self.shielded_until
         self.shielded_steps += shielded & self.alive.to(self.device)
         return torch.where(shielded[:, None], q_rl.double(), q_des)

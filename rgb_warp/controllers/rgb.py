@@ -231,13 +231,16 @@ class RGBController:
         if self.foresight is None or not self.active:
             return target
         t = float(data.time)
-        if self.prior.stepped and self.pushed(t) and self.gate.config.forecasts_at(t):
+        if self._shielded_until == math.inf and not recovering:  # a 'window' shield ends with the gate's window
+            self._shielded_until = -math.inf
+        if self.prior.stepped and self.pushed(t) and self.gate.config.forecasts_at(t) \
+                and self._shielded_until != math.inf:
             plan_falls = self.foresight.falls(data, self.prior, target, lambda t_, q: self.executed(
                 recovering, self._latest, t_, q, record=False))
             prior_falls = (plan_falls or recovering) and self.foresight.falls(data, self.prior, q_rl)
             shielded, whole = decide(*(torch.tensor([x]) for x in (plan_falls, prior_falls, recovering)))
             self.gate.keep_whole_correction(whole)
-            self._shielded_until = self.gate.config.shield_end(t) if bool(shielded[0]) else -math.inf
+            self._shielded_until = self.gate.config.shield_end(t, recovering) if bool(shielded[0]) else -math.inf
         if t < self._shielded_until:
             self.stats.shielded_steps += 1
             return q_rl
