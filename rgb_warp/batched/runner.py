@@ -311,8 +311,9 @@ class _Loop:
                   latest) -> torch.Tensor:
         """The executed targets with foresight (RGBController.foreseen, batched): at the prior's steps the forecasts
         of the episodes recovering from a push decide this policy period."""
-        window = torch.isposinf(self.shielded_until)  # 'window' shields: until the gate's window ends, no forecasts
-        self.shielded_until = torch.where(window & ~recovering, -math.inf, self.shielded_until)
+        if self.gate.config.foresight_shield == "window":  # a shield until the gate closes, no forecasts meanwhile
+            window = torch.isposinf(self.shielded_until)
+            self.shielded_until = torch.where(window & ~recovering, -math.inf, self.shielded_until)
         if i % self.decimation == 0 and self.gate.config.forecasts_at(t):
             needed = self.alive.to(self.device) & self.gate.pushed(t).to(self.device) & \
                 ~torch.isposinf(self.shielded_until)
