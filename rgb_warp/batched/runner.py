@@ -327,8 +327,8 @@ class _Loop:
                 shielded, whole = decide(needed & plan_falls.to(self.device), prior_falls.to(self.device),
                                          needed & recovering)
                 self.gate.keep_whole_correction(whole)
-                until = torch.full_like(self.shielded_until, 0.0) + self.gate.config.shield_end(t, recovering)
-                self.shielded_until = torch.where(shielded, until, torch.where(needed, -math.inf, self.shielded_until))
+                kept = torch.where(needed, -math.inf, self.shielded_until)  # a window shield still holding stays
+                self.shielded_until = torch.where(shielded, self.gate.config.shield_end(t, recovering), kept)
         shielded = t < self.shielded_until
         self.shielded_steps += shielded & self.alive.to(self.device)
         return torch.where(shielded[:, None], q_rl.double(), q_des)
